@@ -1,0 +1,37 @@
+# The README's two commands are `make demo` and `make test`; each sets up what it needs.
+SHELL := /bin/bash
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.setup-stamp
+PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: setup test demo bench record train evaluate paper colcon clean
+
+setup: $(STAMP)
+
+# Re-runs only when a dependency file changed; a second `make setup` does nothing.
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "need Python 3.11, got " + sys.version' 
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PACKAGES),-e $(p))
+	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, mtrnn_lang, som_codec, icub_sim_bridge'
+	touch $(STAMP)
+
+test: setup
+	$(BIN)/python -m pytest
+
+demo: setup
+	$(BIN)/mtrnn-lang demo "lift the ball"
+
+bench: setup
+	$(BIN)/mtrnn-lang bench --json out/bench.json
+
+# Builds the three ament_python packages with colcon against the venv's ROS.
+colcon: setup
+	cd ros_ws && ../$(BIN)/colcon build --base-paths src
+
+clean:
+	rm -rf ros_ws/build ros_ws/install ros_ws/log out

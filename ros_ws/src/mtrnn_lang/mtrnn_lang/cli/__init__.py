@@ -1,0 +1,47 @@
+"""`mtrnn-lang`: one console script, one module per subcommand.
+
+Subcommands register under the ``mtrnn_lang.commands`` entry-point group; each
+module has a one-line docstring (its help), ``add_arguments(parser)`` and
+``run(args) -> int``.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from importlib.metadata import entry_points
+
+from ..ros import localhost_only
+
+EPILOG = """workflow: record demonstrations -> train SOMs and MTRNN -> evaluate -> paper.
+Run `mtrnn-lang COMMAND --help` for one command. ROS_AUTOMATIC_DISCOVERY_RANGE
+defaults to LOCALHOST; set ROS_DOMAIN_ID to keep graphs apart."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog='mtrnn-lang', epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
+        description='Teach a simulated iCub verb-noun commands with a Multiple Timescale RNN '
+                    '(Zhong et al., "Sensorimotor Input as a Language Generalisation Tool").')
+    sub = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    for ep in sorted(entry_points(group='mtrnn_lang.commands'), key=lambda e: e.name):
+        module = ep.load()
+        doc = (module.__doc__ or '').strip().splitlines()
+        summary = doc[0] if doc else ''
+        p = sub.add_parser(ep.name, help=summary, description='\n'.join(doc),
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    localhost_only()
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == '__main__':
+    sys.exit(main())

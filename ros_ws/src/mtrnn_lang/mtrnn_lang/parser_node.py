@@ -1,0 +1,63 @@
+"""command_parser node: /command (String) -> /semantic_command [verb, noun] + /command_status."""
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.node import Node
+from std_msgs.msg import Float32MultiArray, MultiArrayDimension, String
+
+from . import dictionary
+from .command_parser import CommandParser
+from .ros import localhost_only
+from .status import TOPIC as STATUS_TOPIC, make_status
+
+
+class CommandParserNode(Node):
+    """Parses each command; publishes the semantic command or says why not."""
+
+    def __init__(self):
+        super().__init__('command_parser')
+        name = self.declare_parameter('dictionary', '9x9').value
+        path = self.declare_parameter('dictionary_file', '').value
+        # A bad dictionary stops the node at start-up with the loader's message.
+        self.parser = CommandParser(dictionary.load(name, path or None))
+        self.semantic_pub = self.create_publisher(Float32MultiArray, '/semantic_command', 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
+        self.create_subscription(String, '/command', self.on_command, 10)
+        self.get_logger().info(f'parsing /command with the {name} dictionary')
+
+    def on_command(self, msg: String) -> None:
+        result = self.parser.parse(msg.data)
+        text = result.text.encode('unicode_escape').decode('ascii')  # printable in logs and values
+        if not result.accepted:
+            self.get_logger().warning(f'rejected {text!r}: {result.message}')
+            self.status_pub.publish(make_status(self.get_name(), False, result.message, text=text))
+            return
+        self.semantic_pub.publish(Float32MultiArray(
+            layout=_LAYOUT, data=[result.verb, result.noun]))
+        self.status_pub.publish(make_status(
+            self.get_name(), True, result.message, text=text,
+            verb=f'{result.verb:.1f}', noun=f'{result.noun:.1f}',
+            verb_word=result.verb_word, noun_word=result.noun_word))
+
+
+_LAYOUT = Float32MultiArray().layout
+_LAYOUT.dim = [MultiArrayDimension(label='verb_noun', size=2, stride=2)]
+
+
+def main(args=None):
+    localhost_only()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = CommandParserNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,44 @@
+"""ament_python package; also installs with `pip install -e`."""
+from setuptools import find_packages, setup
+
+PACKAGE = 'mtrnn_lang'
+
+setup(
+    name=PACKAGE,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    package_data={PACKAGE: ['data/*.yaml', 'config/*.yaml']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', ['mtrnn_lang/config/graph.yaml']),
+    ],
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'som_codec', 'icub_sim_bridge'],
+    zip_safe=True,
+    maintainer='mtrnn-lang maintainers',
+    maintainer_email='maintainers@mtrnn-lang.invalid',
+    description='Verb-noun parser, MTRNN, training, controller and CLI.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'mtrnn-lang = mtrnn_lang.cli:main',
+            'command_parser = mtrnn_lang.parser_node:main',
+        ],
+        # One CLI verb per module (ros2cli style); other packages add their own.
+        'mtrnn_lang.commands': [
+            'send = mtrnn_lang.cli.send',
+            'bringup = mtrnn_lang.cli.bringup',
+            'bench = mtrnn_lang.cli.bench',
+            'demo = mtrnn_lang.cli.demo',
+        ],
+        # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
+        'mtrnn_lang.nodes': [
+            'command_parser = mtrnn_lang.parser_node',
+        ],
+        # Benchmark figures: a callable returning a list of bench.Figure.
+        'mtrnn_lang.bench': [
+            'parser = mtrnn_lang.benchmarks:parser_figures',
+        ],
+    },
+)

@@ -1,0 +1,36 @@
+"""Fixtures for graph tests: each test gets its own ROS_DOMAIN_ID and rclpy context."""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from mtrnn_lang.ros import localhost_only, private_domain_id
+
+
+@pytest.fixture
+def ros_env(monkeypatch):
+    """Environment of a private graph: its own ROS_DOMAIN_ID, discovery on loopback only."""
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(private_domain_id()))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return localhost_only(dict(os.environ))
+
+
+@pytest.fixture
+def ros_node(ros_env):
+    """An rclpy node in its own context on the test's domain."""
+    import rclpy
+    from rclpy.context import Context
+
+    context = Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def mtrnn_lang(*args, env, timeout=60, **kw):
+    """Run the console script as a user would; returns the CompletedProcess."""
+    return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', *args], env=env, timeout=timeout,
+                          capture_output=True, text=True, **kw)

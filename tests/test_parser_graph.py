@@ -1,0 +1,38 @@
+"""The command parser in its own process, this test as a client over real DDS."""
+import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
+from std_msgs.msg import Float32MultiArray, String
+
+from mtrnn_lang.launch import DEFAULT_PARAMS, Graph
+from mtrnn_lang.ros import spin_until
+from mtrnn_lang.status import TOPIC, status_values
+
+pytestmark = pytest.mark.graph
+
+
+def test_parser_answers_over_dds_and_survives_bad_input(ros_env, ros_node, tmp_path):
+    with Graph(DEFAULT_PARAMS, env=ros_env, log_dir=tmp_path) as graph:
+        statuses, semantic = [], []
+        pub = ros_node.create_publisher(String, '/command', 10)
+        ros_node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 10)
+        sem_sub = ros_node.create_subscription(Float32MultiArray, '/semantic_command', semantic.append, 10)
+        assert spin_until(ros_node, lambda: pub.get_subscription_count() and sem_sub.get_publisher_count(), 30)
+
+        def ask(text):
+            n = len(statuses)
+            pub.publish(String(data=text))
+            assert spin_until(ros_node, lambda: len(statuses) > n, 10), f'no answer to {text!r}'
+            return statuses[n]
+
+        for bad in ['fly kite', '', 'lift\x00ball', 'x' * 10_000, 'lift push ball', '\x1b[31mlift ball', '\x7f\xff\xfe']:
+            reply = ask(bad)
+            assert reply.level == DiagnosticStatus.ERROR and reply.message
+        assert not semantic
+        reply = ask('Lift the ball.')
+        assert reply.level == DiagnosticStatus.OK, reply.message
+        values = status_values(reply)
+        assert (values['verb'], values['noun'], values['verb_word'], values['noun_word']) == \
+            ('0.8', '0.2', 'lift', 'ball')
+        assert spin_until(ros_node, lambda: bool(semantic), 5)
+        assert list(semantic[-1].data) == pytest.approx([0.8, 0.2])
+        assert not graph.dead()
