@@ -12,12 +12,13 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 setup: $(STAMP)
 
 # Re-runs only when a dependency file changed; a second `make setup` does nothing.
-$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+$(STAMP): requirements.txt requirements-nodeps.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
 	@$(PYTHON) -c 'import sys; assert sys.version_info[:2] == (3, 11), "need Python 3.11, got " + sys.version' 
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -r requirements-nodeps.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PACKAGES),-e $(p))
-	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, mtrnn_lang, som_codec, icub_sim_bridge'
+	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, mtrnn_lang, som_codec, icub_sim_bridge; from icub_sim_bridge.model import pycub_dir; pycub_dir()'
 	touch $(STAMP)
 
 test: setup

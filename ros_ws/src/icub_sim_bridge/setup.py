@@ -11,7 +11,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
     ],
-    install_requires=['setuptools', 'numpy'],
+    install_requires=['setuptools', 'numpy', 'pybullet'],
     zip_safe=True,
     maintainer='mtrnn-lang maintainers',
     maintainer_email='maintainers@mtrnn-lang.invalid',

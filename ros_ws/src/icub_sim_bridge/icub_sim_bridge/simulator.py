@@ -1,0 +1,392 @@
+"""The simulated iCub at its table: pybullet physics behind a small typed API.
+
+No rclpy here; the bridge node is a thin adapter. Each ICubSim owns its own
+BulletClient, so several simulations live in one process. Joints are addressed
+by their iCub motor names (joints.MOTOR_JOINTS), in radians.
+
+How it is made fast (see model.py for the URDF side): the robot sits with its
+root fixed and no legs, collides through one box per link, keeps one URDF joint
+per hand motor, and steps physics at ``physics_hz`` (100 Hz, five substeps per
+20 Hz control tick) with ``solver_iterations`` solver passes. Objects are
+primitive shapes. None of this changes what the hands can do to objects: palms
+and fingers still push, slide and pull them, and close on them.
+
+Grasp assist: pybullet's friction alone holds toys in the fingers unreliably at
+this step rate, so once the thumb and another finger (or the palm) of a hand
+touch an object while the hand is closed (``GRASP_CLOSURE``), the object is
+held by a fixed constraint to the hand at its current relative pose; it is let
+go when the hand opens again. Lifting therefore needs a real closed grasp.
+"""
+from __future__ import annotations
+
+import math
+import os
+import sys
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+from pybullet_utils import bullet_client
+
+from . import objects as obj
+from .joints import HEAD, MOTOR_JOINTS
+from .model import seated_urdf
+from .motors import motor_map
+
+#: Posture at reset: head towards the table, arms out to the sides with open hands 9 cm
+#: above the table and out of the eyes' line of sight to every location.
+HOME = {
+    'l_shoulder_pitch': 0.0, 'l_shoulder_roll': 0.9, 'l_shoulder_yaw': 0.0, 'l_elbow': 1.0,
+    'r_shoulder_pitch': 0.0, 'r_shoulder_roll': 0.9, 'r_shoulder_yaw': 0.0, 'r_elbow': 1.0,
+    'l_thumb_oppose': 0.4, 'r_thumb_oppose': 0.4, 'eyes_vergence': 0.1, 'neck_pitch': -0.5,
+}
+#: Mean of (thumb_proximal, index_proximal, middle_proximal) above which a touching hand holds.
+GRASP_CLOSURE = 0.55
+GRASP_RELEASE = 0.35
+
+
+@dataclass
+class SimConfig:
+    """Simulation settings; the defaults are what the bench measures."""
+
+    physics_hz: float = 100.0      # physics steps per simulated second
+    control_hz: float = 20.0       # control ticks per second (joint states, targets)
+    solver_iterations: int = 10    # constraint solver passes per physics step
+    visual: str = 'box'            # 'box' (fast camera) or 'mesh' (the iCub's own meshes)
+    gui: bool = False              # open the pybullet window
+    camera_width: int = 96         # eye camera image, pixels
+    camera_height: int = 72
+    camera_fov: float = 50.0       # vertical field of view, degrees
+    max_velocity: float = 2.0      # rad/s, body joints (targets are rate-limited to it)
+    max_hand_velocity: float = 4.0  # rad/s, hand motors
+    distractors: bool = False      # also place the other eight objects, away from the locations
+    grasp_assist: bool = True      # hold a grasped object with a constraint (see module doc)
+
+
+@contextmanager
+def _quiet_stdout():
+    """Silence what pybullet's C code prints while merging links (it writes to fd 1)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+
+
+class ICubSim:
+    """The iCub, a table and the dictionary's objects in one pybullet world."""
+
+    motor_names = MOTOR_JOINTS
+
+    def __init__(self, config: SimConfig | None = None):
+        self.config = cfg = config or SimConfig()
+        if cfg.physics_hz % cfg.control_hz:
+            raise ValueError('physics_hz must be a multiple of control_hz')
+        self.substeps = int(cfg.physics_hz // cfg.control_hz)
+        self.client = bullet_client.BulletClient(pb.GUI if cfg.gui else pb.DIRECT)
+        c = self.client
+        c.setTimeStep(1.0 / cfg.physics_hz)
+        c.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations, deterministicOverlappingPairs=1)
+        c.setGravity(0, 0, -9.81)
+        with self.no_rendering(), _quiet_stdout():
+            # Facing +x: the URDF's root link looks along -x. Merging the links that fixed
+            # joints hold together (sensor frames, coupled phalanges) shortens the chain the
+            # solver walks for every constraint row: +35% speed.
+            self.robot = c.loadURDF(str(seated_urdf(cfg.visual)), baseOrientation=(0, 0, 1, 0),
+                                    useFixedBase=True,
+                                    flags=pb.URDF_USE_INERTIA_FROM_FILE | pb.URDF_MERGE_FIXED_LINKS)
+            self._joint_index = {}
+            self._link_index = {}
+            for i in range(c.getNumJoints(self.robot)):
+                info = c.getJointInfo(self.robot, i)
+                self._joint_index[info[1].decode()] = i
+                self._link_index[info[12].decode()] = i
+            self.map = motor_map()
+            self._urdf_idx = [self._joint_index[j] for j in self.map.urdf_joints]
+            self._forces = [_force(j) for j in self.map.urdf_joints]
+            self._hand_motor = np.array([m[2:] in _HAND_MOTORS for m in MOTOR_JOINTS])
+            self._table = self._make_table()
+            self.objects: dict[str, int] = {}
+        self._targets = np.zeros(len(MOTOR_JOINTS))
+        self._commanded = np.zeros(len(MOTOR_JOINTS))
+        self._grasps: dict[str, tuple[int, str]] = {}  # side -> (constraint id, object)
+        self.ticks = 0
+        self.tracked: str | None = None
+        self.location = 0
+        self.reset()
+
+    # -- world ---------------------------------------------------------------------------------
+    @contextmanager
+    def no_rendering(self):
+        """Suspend GUI rendering while building the scene (no-op headless)."""
+        if self.config.gui:
+            self.client.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 0)
+        try:
+            yield
+        finally:
+            if self.config.gui:
+                self.client.configureDebugVisualizer(pb.COV_ENABLE_RENDERING, 1)
+
+    def _make_table(self) -> int:
+        c = self.client
+        half = obj.TABLE_HALF
+        pos = (*obj.TABLE_CENTRE, obj.TABLE_TOP_Z - half[2])
+        return c.createMultiBody(0, c.createCollisionShape(pb.GEOM_BOX, halfExtents=half),
+                                 c.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=obj.TABLE_RGBA),
+                                 basePosition=pos)
+
+    def _make_object(self, spec: obj.ObjectSpec, xy, yaw: float) -> int:
+        c = self.client
+        kinds = {'box': pb.GEOM_BOX, 'sphere': pb.GEOM_SPHERE, 'cylinder': pb.GEOM_CYLINDER}
+        col, vis = [], []
+        for part in spec.parts:
+            if part.shape == 'box':
+                kw = dict(halfExtents=part.size)
+            elif part.shape == 'sphere':
+                kw = dict(radius=part.size[0])
+            else:
+                kw = dict(radius=part.size[0], length=part.size[1])
+            orn = c.getQuaternionFromEuler((math.pi / 2, 0, 0)) if part.along_y else (0, 0, 0, 1)
+            col.append((kinds[part.shape], kw, part.offset, orn))
+            vis.append((kinds[part.shape], kw, part.offset, orn, part.rgba or spec.rgba))
+        cid = c.createCollisionShapeArray(
+            shapeTypes=[k for k, *_ in col], halfExtents=[kw.get('halfExtents', (0, 0, 0)) for _, kw, *_ in col],
+            radii=[kw.get('radius', 0) for _, kw, *_ in col], lengths=[kw.get('length', 0) for _, kw, *_ in col],
+            collisionFramePositions=[o for *_, o, _ in col], collisionFrameOrientations=[q for *_, q in col])
+        vid = c.createVisualShapeArray(
+            shapeTypes=[k for k, *_ in vis], halfExtents=[kw.get('halfExtents', (0, 0, 0)) for _, kw, *_ in vis],
+            radii=[kw.get('radius', 0) for _, kw, *_ in vis], lengths=[kw.get('length', 0) for _, kw, *_ in vis],
+            visualFramePositions=[v[2] for v in vis], visualFrameOrientations=[v[3] for v in vis],
+            rgbaColors=[v[4] for v in vis])
+        body = c.createMultiBody(spec.mass, cid, vid, basePosition=(xy[0], xy[1], obj.TABLE_TOP_Z + 1e-4),
+                                 baseOrientation=c.getQuaternionFromEuler((0, 0, yaw)))
+        c.changeDynamics(body, -1, lateralFriction=spec.lateral_friction, rollingFriction=0.001,
+                         spinningFriction=0.001)
+        return body
+
+    def reset(self, noun: str | None = None, location: int = 0, seed: int = 0,
+              posture: dict[str, float] | None = None, settle_ticks: int = 4) -> None:
+        """Place object ``noun`` at ``location`` (0-5, see objects.LOCATIONS) and the robot at HOME.
+
+        ``seed`` jitters the object's position (+-5 mm) and heading (+-10 deg) reproducibly.
+        """
+        if noun is not None and noun not in obj.OBJECTS:
+            raise ValueError(f'unknown object {noun!r}; objects are {", ".join(obj.NAMES)}')
+        if not 0 <= location < len(obj.LOCATIONS):
+            raise ValueError(f'location must be 0-{len(obj.LOCATIONS) - 1}, not {location}')
+        c = self.client
+        self._release_all()
+        with self.no_rendering():
+            for body in self.objects.values():
+                c.removeBody(body)
+            self.objects = {}
+            rng = np.random.default_rng(seed)
+            if noun is not None:
+                x, y = obj.LOCATIONS[location]
+                jitter = rng.uniform(-0.005, 0.005, 2)
+                self.objects[noun] = self._make_object(obj.OBJECTS[noun], (x + jitter[0], y + jitter[1]),
+                                                       rng.uniform(-0.17, 0.17))
+            if self.config.distractors:
+                spots = [(0.40, y) for y in np.linspace(-0.32, 0.32, 8)]
+                for (x, y), name in zip(spots, [n for n in obj.NAMES if n != noun]):
+                    self.objects[name] = self._make_object(obj.OBJECTS[name], (x, y), 0.0)
+        home = np.array([(posture or HOME).get(m, HOME.get(m, 0.0)) for m in MOTOR_JOINTS])
+        home = self.map.clamp(home)
+        for j, q in zip(self._urdf_idx, self.map.to_urdf(home)):
+            c.resetJointState(self.robot, j, q, 0.0)
+        self._targets[:] = home
+        self._commanded[:] = home
+        self.tracked = noun
+        self.location = location
+        self.ticks = 0
+        self._apply(home)
+        self.step(settle_ticks)
+        self.ticks = 0
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.disconnect()
+            self.client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- joints --------------------------------------------------------------------------------
+    def set_targets(self, targets: dict[str, float]) -> list[str]:
+        """Position targets by motor name, clamped to limits; returns the names it did not know."""
+        unknown = []
+        for name, value in targets.items():
+            i = _MOTOR_INDEX.get(name)
+            if i is None or not math.isfinite(value):
+                unknown.append(name)
+            else:
+                self._targets[i] = value
+        self._targets[:] = self.map.clamp(self._targets)
+        return unknown
+
+    def set_target_vector(self, motors: np.ndarray) -> None:
+        """All 41 position targets at once (MOTOR_JOINTS order), clamped to limits."""
+        self._targets[:] = self.map.clamp(np.asarray(motors, dtype=float))
+
+    @property
+    def targets(self) -> np.ndarray:
+        return self._targets.copy()
+
+    def joint_positions(self) -> np.ndarray:
+        """The 41 motor positions (MOTOR_JOINTS order), radians, from the URDF joints."""
+        states = self.client.getJointStates(self.robot, self._urdf_idx)
+        return self.map.to_motors(np.array([s[0] for s in states]))
+
+    def joint_velocities(self) -> np.ndarray:
+        states = self.client.getJointStates(self.robot, self._urdf_idx)
+        return self.map.A_pinv @ np.array([s[1] for s in states])
+
+    def _apply(self, motors: np.ndarray) -> None:
+        q = np.clip(self.map.to_urdf(motors), self.map.urdf_lower, self.map.urdf_upper)
+        n = len(q)
+        self.client.setJointMotorControlArray(self.robot, self._urdf_idx, pb.POSITION_CONTROL, targetPositions=q,
+                                              forces=self._forces, positionGains=[0.25] * n, velocityGains=[1.0] * n)
+
+    # -- time ----------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulated seconds since the last reset."""
+        return self.ticks / self.config.control_hz
+
+    def step(self, ticks: int = 1) -> None:
+        """Advance ``ticks`` control ticks: rate-limit targets, run the physics substeps, grasp assist."""
+        cfg = self.config
+        limit = np.where(self._hand_motor, cfg.max_hand_velocity, cfg.max_velocity) / cfg.control_hz
+        for _ in range(ticks):
+            self._commanded += np.clip(self._targets - self._commanded, -limit, limit)
+            self._apply(self._commanded)
+            for _ in range(self.substeps):
+                self.client.stepSimulation()
+            if cfg.grasp_assist:
+                self._update_grasps()
+            self.ticks += 1
+
+    # -- objects, links, contacts --------------------------------------------------------------
+    def object_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(position xyz, quaternion xyzw) of object ``name`` in the world frame."""
+        pos, orn = self.client.getBasePositionAndOrientation(self.objects[name])
+        return np.array(pos), np.array(orn)
+
+    def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
+        """World (position, quaternion) of robot link ``link`` (e.g. 'r_hand', 'l_eye')."""
+        s = self.client.getLinkState(self.robot, self._link_index[link], computeForwardKinematics=True)
+        return np.array(s[4]), np.array(s[5])
+
+    def hand_contacts(self, name: str, side: str) -> set[str]:
+        """Links of the ``side`` ('l' or 'r') hand touching object ``name``."""
+        prefix = f'{side}_hand'
+        links = set()
+        for cp in self.client.getContactPoints(self.robot, self.objects[name]):
+            link = self._link_names[cp[3]] if cp[3] >= 0 else 'root_link'
+            if link.startswith(prefix):
+                links.add(link)
+        return links
+
+    def robot_contacts(self, name: str) -> set[str]:
+        """All robot links touching object ``name``."""
+        return {self._link_names[cp[3]] if cp[3] >= 0 else 'root_link'
+                for cp in self.client.getContactPoints(self.robot, self.objects[name])}
+
+    @property
+    def _link_names(self) -> dict[int, str]:
+        return {i: n for n, i in self._link_index.items()}
+
+    def held_object(self, side: str) -> str | None:
+        """Name of the object the ``side`` hand holds by grasp assist, if any."""
+        g = self._grasps.get(side)
+        return g[1] if g else None
+
+    def _closure(self, side: str) -> float:
+        idx = [_MOTOR_INDEX[f'{side}_{m}'] for m in ('thumb_proximal', 'index_proximal', 'middle_proximal')]
+        return float(np.mean(self._commanded[idx]))
+
+    def _update_grasps(self) -> None:
+        c = self.client
+        for side in ('l', 'r'):
+            closure = self._closure(side)
+            if side in self._grasps:
+                if closure < GRASP_RELEASE:
+                    c.removeConstraint(self._grasps.pop(side)[0])
+                continue
+            if closure < GRASP_CLOSURE:
+                continue
+            for name, body in self.objects.items():
+                touching = self.hand_contacts(name, side)
+                thumb = any('thumb' in l for l in touching)
+                other = any(('index' in l or 'middle' in l or l == f'{side}_hand') for l in touching)
+                if thumb and other:
+                    hand = self._link_index[f'{side}_hand']
+                    hp, ho = c.getLinkState(self.robot, hand)[4:6]
+                    op, oo = c.getBasePositionAndOrientation(body)
+                    inv_p, inv_o = c.invertTransform(hp, ho)
+                    rel_p, rel_o = c.multiplyTransforms(inv_p, inv_o, op, oo)
+                    cid = c.createConstraint(self.robot, hand, body, -1, pb.JOINT_FIXED, (0, 0, 0),
+                                             rel_p, (0, 0, 0), rel_o, (0, 0, 0, 1))
+                    c.changeConstraint(cid, maxForce=50)
+                    self._grasps[side] = (cid, name)
+                    break
+
+    def _release_all(self) -> None:
+        for cid, _ in self._grasps.values():
+            self.client.removeConstraint(cid)
+        self._grasps = {}
+
+    # -- eye camera ----------------------------------------------------------------------------
+    def eye_view(self, eye: str = 'l_eye') -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World (position, gaze direction, up direction) of an eye camera."""
+        pos, orn = self.link_pose(eye)
+        rot = np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        gaze = rot @ _EYE_GAZE
+        # The lens sits on the eyeball's surface, in front of the eye's own visual shape.
+        return pos + EYE_RADIUS * gaze, gaze, rot @ _EYE_UP
+
+    def camera_image(self, eye: str = 'l_eye') -> np.ndarray:
+        """RGB image (height, width, 3) uint8 seen by an eye."""
+        cfg = self.config
+        pos, gaze, up = self.eye_view(eye)
+        view = self.client.computeViewMatrix(pos, pos + gaze, up)
+        proj = self.client.computeProjectionMatrixFOV(cfg.camera_fov, cfg.camera_width / cfg.camera_height,
+                                                      0.02, 3.0)
+        _, _, rgba, _, _ = self.client.getCameraImage(cfg.camera_width, cfg.camera_height, view, proj,
+                                                      renderer=pb.ER_TINY_RENDERER, shadow=0,
+                                                      lightDirection=(0.3, 0.2, 1.0), lightAmbientCoeff=0.6,
+                                                      lightDiffuseCoeff=0.5, lightSpecularCoeff=0.0,
+                                                      flags=pb.ER_NO_SEGMENTATION_MASK)
+        return np.asarray(rgba, dtype=np.uint8).reshape(cfg.camera_height, cfg.camera_width, 4)[:, :, :3]
+
+    def focal_px(self) -> float:
+        """Camera focal length in pixels (pinhole model of camera_image)."""
+        return self.config.camera_height / 2 / math.tan(math.radians(self.config.camera_fov) / 2)
+
+
+_MOTOR_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
+_HAND_MOTORS = ('hand_finger', 'thumb_oppose', 'thumb_proximal', 'thumb_distal', 'index_proximal',
+                'index_distal', 'middle_proximal', 'middle_distal', 'pinky')
+HEAD_INDEX = [_MOTOR_INDEX[m] for m in HEAD]
+# The eye links' local axes: gaze along +z, image up along -y (read off the URDF's eye frames).
+_EYE_GAZE = np.array([0.0, 0.0, 1.0])
+EYE_RADIUS = 0.02
+_EYE_UP = np.array([0.0, -1.0, 0.0])
+
+
+def _force(urdf_joint: str) -> float:
+    """Motor strength (N m) of a URDF joint: the torso carries the arms, fingers are weak."""
+    if urdf_joint.startswith('torso'):
+        return 60.0
+    if '_hand_' in urdf_joint:
+        return 2.0
+    return 25.0
