@@ -30,7 +30,7 @@ import pybullet as pb
 from pybullet_utils import bullet_client
 
 from . import objects as obj
-from .joints import HEAD, MOTOR_JOINTS
+from .joints import HEAD, MOTOR_JOINTS, TORSO as TORSO_JOINTS
 from .model import seated_urdf
 from .motors import motor_map
 
@@ -345,6 +345,58 @@ class ICubSim:
             self.client.removeConstraint(cid)
         self._grasps = {}
 
+    # -- inverse kinematics -----------------------------------------------------------------------
+    def arm_ik(self, side: str, position, down: bool = True, torso: bool = False,
+               iterations: int = 100, start: dict[str, float] | None = None) -> dict[str, float]:
+        """Motor targets that put the ``side`` palm at world ``position`` (damped least squares).
+
+        ``down``: also turn the palm to face the table, fingers forward. Only the
+        arm's first seven joints move (and the torso when ``torso``), within their
+        limits. The simulation's state is restored afterwards.
+        """
+        c = self.client
+        link = self._link_index[f'{side}_hand']
+        free = [f'{side}_{j}' for j in _ARM7] + (list(TORSO_JOINTS) if torso else [])
+        fidx = [self._joint_index[n] for n in free]
+        movable = [i for i in range(c.getNumJoints(self.robot)) if c.getJointInfo(self.robot, i)[2] == pb.JOINT_REVOLUTE]
+        cols = [movable.index(i) for i in fidx]
+        lo = np.array([c.getJointInfo(self.robot, i)[8] for i in fidx])
+        hi = np.array([c.getJointInfo(self.robot, i)[9] for i in fidx])
+        base_rot = np.array(c.getMatrixFromQuaternion(c.getBasePositionAndOrientation(self.robot)[1])).reshape(3, 3)
+        state = c.saveState()
+        try:
+            q = np.array([c.getJointState(self.robot, i)[0] for i in fidx])
+            if start:
+                q = np.array([start.get(n, v) for n, v in zip(free, q)])
+            goal = np.asarray(position, dtype=float)
+            for _ in range(iterations):
+                for i, v in zip(fidx, q):
+                    c.resetJointState(self.robot, i, v)
+                ls = c.getLinkState(self.robot, link, computeForwardKinematics=True)
+                err = goal - np.array(ls[4])
+                rows = [err]
+                if down:
+                    rot = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+                    want = _PALM_DOWN[side]
+                    # rotation error: half the sum of cross products of matching axes
+                    rows.append(0.3 * 0.5 * sum(np.cross(rot[:, k], want[:, k]) for k in range(3)))
+                e = np.concatenate(rows)
+                if np.linalg.norm(err) < 1e-3 and (not down or np.linalg.norm(e[3:]) < 1e-2):
+                    break
+                all_q = [c.getJointState(self.robot, i)[0] for i in movable]
+                jl, ja = c.calculateJacobian(self.robot, link, (0, 0, 0), all_q, [0.0] * len(all_q),
+                                             [0.0] * len(all_q))
+                # pybullet gives the Jacobian in the base frame; the base is turned to face +x.
+                J = base_rot @ np.array(jl)[:, cols]
+                if down:
+                    J = np.vstack([J, 0.3 * base_rot @ np.array(ja)[:, cols]])
+                dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(len(e)), e)
+                q = np.clip(q + np.clip(dq, -0.2, 0.2), lo, hi)
+        finally:
+            c.restoreState(state)
+            c.removeState(state)
+        return dict(zip(free, q.tolist()))
+
     # -- eye camera ----------------------------------------------------------------------------
     def eye_view(self, eye: str = 'l_eye') -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World (position, gaze direction, up direction) of an eye camera."""
@@ -374,6 +426,20 @@ class ICubSim:
 
 
 _MOTOR_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
+_ARM7 = ('shoulder_pitch', 'shoulder_roll', 'shoulder_yaw', 'elbow', 'wrist_prosup', 'wrist_pitch', 'wrist_yaw')
+#: Hand-link axes in the world (columns) with the palm facing down and the fingers forward:
+#: the palm faces the hand link's -y; the fingers point along -x (right hand) or +x (left).
+_PALM_DOWN = {'r': np.array([[-1.0, 0, 0], [0, 0, 1], [0, 1, 0]]),
+              'l': np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])}
+
+
+def _quaternion(m: np.ndarray) -> tuple[float, float, float, float]:
+    """(x, y, z, w) of rotation matrix ``m``."""
+    w = math.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
+    x = math.copysign(math.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
+    return x, y, z, w
 _HAND_MOTORS = ('hand_finger', 'thumb_oppose', 'thumb_proximal', 'thumb_distal', 'index_proximal',
                 'index_distal', 'middle_proximal', 'middle_distal', 'pinky')
 HEAD_INDEX = [_MOTOR_INDEX[m] for m in HEAD]
