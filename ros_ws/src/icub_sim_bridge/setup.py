@@ -19,8 +19,14 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
-        'mtrnn_lang.nodes': [],
-        'mtrnn_lang.bench': [],
+        'console_scripts': [
+            'icub_sim_bridge = icub_sim_bridge.bridge_node:main',
+        ],
+        'mtrnn_lang.nodes': [
+            'icub_sim_bridge = icub_sim_bridge.bridge_node',
+        ],
+        'mtrnn_lang.bench': [
+            'sim = icub_sim_bridge.benchmarks:sim_figures',
+        ],
     },
 )

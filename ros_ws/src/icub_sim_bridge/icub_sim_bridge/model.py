@@ -35,7 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-GENERATOR_VERSION = 3
+GENERATOR_VERSION = 4
+LIMIT_MARGIN = 0.05  # rad
 NO_COLLISION_PREFIXES = ('neck', 'head', 'eyes', 'l_eye', 'r_eye', 'imu')
 #: Phalanx joints (after the ``l_``/``r_`` prefix) that become fixed: tip segments
 #: that the real hand couples to the segment before, and the spread of the
@@ -104,6 +105,13 @@ def _convert(src: Path, visual: str) -> str:
     for j in robot.findall('joint'):
         if j.get('name')[2:] in FIXED_HAND_JOINTS:
             j.set('type', 'fixed')
+        lim = j.find('limit')
+        if j.get('type') == 'revolute' and lim is not None:
+            # Commands stay inside the real limits (motors.py clamps them); the URDF's
+            # stops sit LIMIT_MARGIN beyond, so a joint resting at its limit (an open
+            # finger) adds no limit constraint to every physics step.
+            lim.set('lower', f'{float(lim.get("lower")) - LIMIT_MARGIN:.6g}')
+            lim.set('upper', f'{float(lim.get("upper")) + LIMIT_MARGIN:.6g}')
 
     for color in robot.iter('color'):
         r, g, b, a = (float(x) for x in color.get('rgba').split())

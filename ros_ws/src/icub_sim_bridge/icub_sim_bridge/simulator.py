@@ -34,11 +34,11 @@ from .joints import HEAD, MOTOR_JOINTS, TORSO as TORSO_JOINTS
 from .model import seated_urdf
 from .motors import motor_map
 
-#: Posture at reset: head towards the table, arms out to the sides with open hands 9 cm
+#: Posture at reset: head towards the table, arms out to the sides with open hands 13 cm
 #: above the table and out of the eyes' line of sight to every location.
 HOME = {
-    'l_shoulder_pitch': 0.0, 'l_shoulder_roll': 0.9, 'l_shoulder_yaw': 0.0, 'l_elbow': 1.0,
-    'r_shoulder_pitch': 0.0, 'r_shoulder_roll': 0.9, 'r_shoulder_yaw': 0.0, 'r_elbow': 1.0,
+    'l_shoulder_pitch': -0.3, 'l_shoulder_roll': 1.0, 'l_shoulder_yaw': 0.0, 'l_elbow': 1.2,
+    'r_shoulder_pitch': -0.3, 'r_shoulder_roll': 1.0, 'r_shoulder_yaw': 0.0, 'r_elbow': 1.2,
     'l_thumb_oppose': 0.4, 'r_thumb_oppose': 0.4, 'eyes_vergence': 0.1, 'neck_pitch': -0.5,
 }
 #: Mean of (thumb_proximal, index_proximal, middle_proximal) above which a touching hand holds.
@@ -55,8 +55,8 @@ class SimConfig:
     solver_iterations: int = 10    # constraint solver passes per physics step
     visual: str = 'box'            # 'box' (fast camera) or 'mesh' (the iCub's own meshes)
     gui: bool = False              # open the pybullet window
-    camera_width: int = 96         # eye camera image, pixels
-    camera_height: int = 72
+    camera_width: int = 80         # eye camera image, pixels (the tracker's centroid is sub-pixel)
+    camera_height: int = 60
     camera_fov: float = 50.0       # vertical field of view, degrees
     max_velocity: float = 2.0      # rad/s, body joints (targets are rate-limited to it)
     max_hand_velocity: float = 4.0  # rad/s, hand motors
@@ -89,7 +89,8 @@ class ICubSim:
         if cfg.physics_hz % cfg.control_hz:
             raise ValueError('physics_hz must be a multiple of control_hz')
         self.substeps = int(cfg.physics_hz // cfg.control_hz)
-        self.client = bullet_client.BulletClient(pb.GUI if cfg.gui else pb.DIRECT)
+        with _quiet_stdout():
+            self.client = bullet_client.BulletClient(pb.GUI if cfg.gui else pb.DIRECT)
         c = self.client
         c.setTimeStep(1.0 / cfg.physics_hz)
         c.setPhysicsEngineParameter(numSolverIterations=cfg.solver_iterations, deterministicOverlappingPairs=1)
@@ -360,8 +361,8 @@ class ICubSim:
         fidx = [self._joint_index[n] for n in free]
         movable = [i for i in range(c.getNumJoints(self.robot)) if c.getJointInfo(self.robot, i)[2] == pb.JOINT_REVOLUTE]
         cols = [movable.index(i) for i in fidx]
-        lo = np.array([c.getJointInfo(self.robot, i)[8] for i in fidx])
-        hi = np.array([c.getJointInfo(self.robot, i)[9] for i in fidx])
+        lo = self.map.lower[[_MOTOR_INDEX[n] for n in free]]
+        hi = self.map.upper[[_MOTOR_INDEX[n] for n in free]]
         base_rot = np.array(c.getMatrixFromQuaternion(c.getBasePositionAndOrientation(self.robot)[1])).reshape(3, 3)
         state = c.saveState()
         try:
@@ -454,5 +455,5 @@ def _force(urdf_joint: str) -> float:
     if urdf_joint.startswith('torso'):
         return 60.0
     if '_hand_' in urdf_joint:
-        return 2.0
+        return 5.0
     return 25.0

@@ -57,13 +57,14 @@ class ObjectTracker:
     # -- vision --------------------------------------------------------------------------------
     def find(self, image: np.ndarray, name: str) -> tuple[float, float, int] | None:
         """Centroid (u, v) in pixels and pixel count of object ``name``'s colour in ``image``."""
-        rgb = image.astype(np.float32)
-        total = rgb.sum(axis=2) + 1e-6
-        chroma = rgb / total[..., None]
-        want = np.array(obj.OBJECTS[name].rgba[:3], dtype=np.float32)
-        want = want / want.sum()
-        sat = rgb.max(axis=2) - rgb.min(axis=2)
-        mask = (np.abs(chroma - want).sum(axis=2) < 0.12) & (sat > 40) & (total > 60)
+        r, g, b = (image[..., k].astype(np.int32) for k in range(3))
+        total = r + g + b
+        want = np.array(obj.OBJECTS[name].rgba[:3])
+        wr, wg, wb = (1000 * want / want.sum()).astype(np.int32)
+        # sum |chroma - wanted chroma| < 0.12, in integers: chroma = channel / total
+        dist = np.abs(1000 * r - wr * total) + np.abs(1000 * g - wg * total) + np.abs(1000 * b - wb * total)
+        sat = np.maximum(np.maximum(r, g), b) - np.minimum(np.minimum(r, g), b)
+        mask = (dist < 120 * total) & (sat > 40) & (total > 60)
         n = int(mask.sum())
         if n < MIN_PIXELS:
             return None

@@ -4,3 +4,14 @@ command_parser:
   ros__parameters:
     dictionary: 9x9        # 9x9 or 3x3 (paper table "Dictionaries of verbs and nouns")
     dictionary_file: ''    # '' = the bundled data/dictionary.yaml; or a path to your own
+icub_sim_bridge:
+  ros__parameters:
+    gui: false               # true opens the pybullet window
+    real_time_factor: 1.0    # simulated seconds per wall second; 0 = as fast as possible
+    object: ball             # tractor hammer ball bus modi car cup cubes spiky
+    location: 2              # 0-5: three on the robot's right (0 outermost), three on its left
+    seed: 0                  # object placement jitter
+    track: ''                # '' = look at the noun of the latest accepted command
+    tracker_rate_hz: 10.0
+    camera_rate_hz: 0.0      # > 0 publishes /camera/image_raw
+    visual: box              # box (fast) or mesh (the iCub's own meshes, slower camera)

@@ -1,0 +1,220 @@
+"""icub_sim_bridge node: the simulated iCub on the ROS 2 graph.
+
+Publishes /joint_states (41 iCub motor joints, radians), /clock (simulation
+time), /objects/<name>/pose, /tracker/target and /tracker/fixated; optionally
+/camera/image_raw. Takes /joint_trajectory position targets by joint name.
+Follows the noun of the latest accepted command on /command_status with its
+object tracker. Services: ~/reset (scene from the object, location and seed
+parameters), ~/pause (SetBool) and ~/step (one control tick while paused).
+"""
+from __future__ import annotations
+
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, JointState
+from std_msgs.msg import Bool, Header
+from std_srvs.srv import SetBool, Trigger
+from trajectory_msgs.msg import JointTrajectory
+
+from . import objects
+from .joints import MOTOR_JOINTS
+from .simulator import ICubSim, SimConfig
+from .tracker import ObjectTracker
+
+FRAME = 'world'
+
+
+class BridgeNode(Node):
+    """Steps the simulation one control tick per timer callback and publishes what it sees."""
+
+    def __init__(self):
+        super().__init__('icub_sim_bridge')
+        p = self._param
+        gui = p('gui', False, 'open the pybullet window')
+        self.rtf = p('real_time_factor', 1.0, 'simulated seconds per wall second; 0 = as fast as possible')
+        self.object = p('object', 'ball', f'object on the table: {", ".join(objects.NAMES)}')
+        self.location = p('location', 0, 'object location 0-5 (objects.LOCATIONS)')
+        self.seed = p('seed', 0, 'seed of the object placement jitter')
+        self.track = p('track', '', "object to track; '' = the noun of the latest accepted command")
+        tracker_hz = p('tracker_rate_hz', 10.0, 'object tracker updates per simulated second')
+        camera_hz = p('camera_rate_hz', 0.0, '/camera/image_raw images per simulated second; 0 = off')
+        visual = p('visual', 'box', "'box' (fast) or 'mesh' (the iCub's meshes)")
+        self._validate()
+        self.sim = ICubSim(SimConfig(gui=gui, visual=visual))
+        self.tracker = ObjectTracker(self.sim)
+        hz = self.sim.config.control_hz
+        self.tracker_every = max(1, round(hz / tracker_hz)) if tracker_hz > 0 else 0
+        self.camera_every = max(1, round(hz / camera_hz)) if camera_hz > 0 else 0
+        self.paused = False
+        self.pending: list[tuple[float, dict[str, float]]] = []  # (sim time, targets) of trajectory points
+
+        self.joint_pub = self.create_publisher(JointState, '/joint_states', 10)
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self.target_pub = self.create_publisher(PointStamped, '/tracker/target', 10)
+        self.fixated_pub = self.create_publisher(Bool, '/tracker/fixated', 10)
+        self.image_pub = self.create_publisher(Image, '/camera/image_raw', 2) if self.camera_every else None
+        self.pose_pubs = {n: self.create_publisher(PoseStamped, f'/objects/{n}/pose', 10) for n in objects.NAMES}
+        self.create_subscription(JointTrajectory, '/joint_trajectory', self.on_trajectory, 10)
+        self.create_subscription(DiagnosticStatus, '/command_status', self.on_status, 10)
+        self.create_service(Trigger, '~/reset', self.on_reset)
+        self.create_service(SetBool, '~/pause', self.on_pause)
+        self.create_service(Trigger, '~/step', self.on_step)
+        self.reset_scene()
+        period = 1.0 / (hz * self.rtf) if self.rtf > 0 else 0.0
+        self.timer = self.create_timer(period, self.tick)
+        self.get_logger().info(f'iCub at the table with the {self.object} at location {self.location}; '
+                               f'{hz:g} Hz control, real-time factor {self.rtf or "max"}')
+
+    def _param(self, name, default, description):
+        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+
+    def _validate(self) -> None:
+        if self.object not in objects.OBJECTS:
+            raise ValueError(f'parameter object={self.object!r}: choose one of {", ".join(objects.NAMES)}')
+        if not 0 <= self.location < len(objects.LOCATIONS):
+            raise ValueError(f'parameter location={self.location}: must be 0-{len(objects.LOCATIONS) - 1}')
+        if self.track and self.track not in objects.OBJECTS:
+            raise ValueError(f'parameter track={self.track!r}: choose one of {", ".join(objects.NAMES)} or ""')
+        if self.rtf < 0:
+            raise ValueError('parameter real_time_factor must be >= 0')
+
+    # -- scene ---------------------------------------------------------------------------------
+    def reset_scene(self) -> None:
+        self.sim.reset(self.object, self.location, self.seed)
+        self.tracker.set_target(self.track or None)
+        self.pending.clear()
+
+    def on_reset(self, request, response):
+        self.object = self.get_parameter('object').value
+        self.location = self.get_parameter('location').value
+        self.seed = self.get_parameter('seed').value
+        self.track = self.get_parameter('track').value
+        try:
+            self._validate()
+            self.reset_scene()
+        except ValueError as exc:
+            response.success, response.message = False, str(exc)
+            return response
+        response.success = True
+        response.message = f'{self.object} at location {self.location} (seed {self.seed})'
+        self.publish_state()
+        return response
+
+    def on_pause(self, request, response):
+        self.paused = request.data
+        response.success, response.message = True, 'paused' if self.paused else 'running'
+        return response
+
+    def on_step(self, request, response):
+        if not self.paused:
+            response.success, response.message = False, 'not paused; call ~/pause with data: true first'
+            return response
+        self.advance()
+        response.success, response.message = True, f't = {self.sim.time:.2f} s'
+        return response
+
+    # -- inputs --------------------------------------------------------------------------------
+    def on_trajectory(self, msg: JointTrajectory) -> None:
+        unknown = [n for n in msg.joint_names if n not in _INDEX]
+        if unknown:
+            self.get_logger().warning(f'rejected /joint_trajectory: unknown joint(s) {unknown}; '
+                                      f'joints are the 41 iCub motor names, e.g. r_elbow')
+            return
+        if not msg.points:
+            return
+        now = self.sim.time
+        bad = [i for i, pt in enumerate(msg.points) if len(pt.positions) != len(msg.joint_names)]
+        if bad:
+            self.get_logger().warning(f'rejected /joint_trajectory: point(s) {bad} do not have one position '
+                                      f'per joint name ({len(msg.joint_names)})')
+            return
+        # A new trajectory replaces the rest of the old one, as ros2_control's controllers do.
+        self.pending = [(now + pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9,
+                         dict(zip(msg.joint_names, pt.positions))) for pt in msg.points]
+
+    def on_status(self, msg: DiagnosticStatus) -> None:
+        if self.track or msg.level != DiagnosticStatus.OK:
+            return
+        noun = {kv.key: kv.value for kv in msg.values}.get('noun_word')
+        if noun:
+            if noun not in self.sim.objects:
+                self.get_logger().warning(f'asked to look at the {noun}, but the table has {list(self.sim.objects)}')
+            self.tracker.set_target(noun if noun in objects.OBJECTS else None)
+
+    # -- loop ----------------------------------------------------------------------------------
+    def tick(self) -> None:
+        if not self.paused:
+            self.advance()
+
+    def advance(self) -> None:
+        due = [t for t in self.pending if t[0] <= self.sim.time + 1e-9]
+        for _, targets in due:
+            self.sim.set_targets(targets)
+        self.pending = self.pending[len(due):]
+        if self.tracker_every and self.sim.ticks % self.tracker_every == 0:
+            result = self.tracker.update()
+            stamp = self.stamp()
+            if result.seen and result.target is not None:
+                self.target_pub.publish(PointStamped(header=Header(stamp=stamp, frame_id=FRAME),
+                                                     point=Point(x=float(result.target[0]), y=float(result.target[1]),
+                                                                 z=float(result.target[2]))))
+            self.fixated_pub.publish(Bool(data=bool(result.fixated)))
+        self.sim.step(1)
+        self.publish_state()
+        if self.image_pub and self.sim.ticks % self.camera_every == 0:
+            rgb = self.sim.camera_image()
+            h, w, _ = rgb.shape
+            self.image_pub.publish(Image(header=Header(stamp=self.stamp(), frame_id='l_eye'), height=h, width=w,
+                                         encoding='rgb8', step=w * 3, data=rgb.tobytes()))
+
+    def stamp(self) -> Time:
+        t = self.sim.time
+        return Time(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
+
+    def publish_state(self) -> None:
+        stamp = self.stamp()
+        self.clock_pub.publish(Clock(clock=stamp))
+        self.joint_pub.publish(JointState(header=Header(stamp=stamp), name=list(MOTOR_JOINTS),
+                                          position=self.sim.joint_positions().tolist(),
+                                          velocity=self.sim.joint_velocities().tolist()))
+        for name in self.sim.objects:
+            pos, orn = self.sim.object_pose(name)
+            self.pose_pubs[name].publish(PoseStamped(
+                header=Header(stamp=stamp, frame_id=FRAME),
+                pose=Pose(position=Point(x=float(pos[0]), y=float(pos[1]), z=float(pos[2])),
+                          orientation=Quaternion(x=float(orn[0]), y=float(orn[1]), z=float(orn[2]),
+                                                 w=float(orn[3])))))
+
+    def destroy_node(self):
+        self.sim.close()
+        return super().destroy_node()
+
+
+_INDEX = {n: i for i, n in enumerate(MOTOR_JOINTS)}
+
+
+def main(args=None):
+    import os
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = BridgeNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
