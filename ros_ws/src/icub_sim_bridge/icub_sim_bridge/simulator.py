@@ -421,6 +421,16 @@ class ICubSim:
                                                       flags=pb.ER_NO_SEGMENTATION_MASK)
         return np.asarray(rgba, dtype=np.uint8).reshape(cfg.camera_height, cfg.camera_width, 4)[:, :, :3]
 
+    def snapshot(self, width: int = 480, height: int = 360, yaw: float = 50.0, pitch: float = -30.0,
+                 distance: float = 0.9, target=(0.2, 0.0, 0.0)) -> np.ndarray:
+        """RGB picture of the scene from an external camera (degrees, metres), for reports."""
+        c = self.client
+        view = c.computeViewMatrixFromYawPitchRoll(target, distance, yaw, pitch, 0.0, 2)
+        proj = c.computeProjectionMatrixFOV(45, width / height, 0.05, 5.0)
+        rgba = c.getCameraImage(width, height, view, proj, renderer=pb.ER_TINY_RENDERER, shadow=1,
+                                lightDirection=(0.3, 0.2, 1.0), flags=pb.ER_NO_SEGMENTATION_MASK)[2]
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
     def focal_px(self) -> float:
         """Camera focal length in pixels (pinhole model of camera_image)."""
         return self.config.camera_height / 2 / math.tan(math.radians(self.config.camera_fov) / 2)

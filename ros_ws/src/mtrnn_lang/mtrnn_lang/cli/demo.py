@@ -1,7 +1,7 @@
 """Bring up the graph headless, send a command and report what the robot did.
 
-Until the MTRNN controller lands this brings up the nodes that exist and sends
-the command through the parser.
+Until the MTRNN controller lands this brings up the parser and the simulated
+iCub, sends the command and waits for the tracker to fixate the named object.
 """
 from __future__ import annotations
 
@@ -36,8 +36,14 @@ def run(args) -> int:
             pub = node.create_publisher(String, '/command', 10)
             sub = node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 10)
             t0 = time.monotonic()
-            if not spin_until(node, lambda: pub.get_subscription_count() and sub.get_publisher_count()
-                              and not graph.dead(), 60.0) or graph.dead():
+            # Every node is on the graph, and the bridge hears the parser's answers.
+            listeners = 2 if 'icub_sim_bridge' in names else 1
+
+            def up():
+                return (set(names) <= set(node.get_node_names()) and pub.get_subscription_count() > 0
+                        and sub.get_publisher_count() > 0 and node.count_subscribers(TOPIC) >= listeners)
+
+            if not spin_until(node, lambda: up() or graph.dead(), 90.0) or graph.dead():
                 print(f'the graph did not come up; see {args.out / "logs"}')
                 return 1
             print(f'graph up in {time.monotonic() - t0:.1f} s; sending {args.text!r}')
@@ -50,7 +56,19 @@ def run(args) -> int:
             ok = reply.level == DiagnosticStatus.OK
             print(f'{"accepted" if ok else "rejected"}: {reply.message} '
                   + (f'(verb {values["verb"]}, noun {values["noun"]})' if ok else ''))
-            return 0 if ok else 1
+            if not ok:
+                return 1
+            if 'icub_sim_bridge' in names:
+                from std_msgs.msg import Bool
+                fixated = []
+                node.create_subscription(Bool, '/tracker/fixated', lambda m: fixated.append(m.data), 10)
+                t0 = time.monotonic()
+                if not spin_until(node, lambda: bool(fixated) and fixated[-1], 20.0):
+                    print(f'the tracker did not fixate the {values["noun_word"]}')
+                    return 1
+                print(f'the iCub looks at the {values["noun_word"]} ({time.monotonic() - t0:.1f} s); '
+                      'the arm motion arrives with the MTRNN controller')
+            return 0
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
