@@ -1,17 +1,19 @@
-"""Benchmark figures of the simulator."""
+"""Benchmark figures of the simulator, registered with `mtrnn-lang bench`.
+
+A figure is a plain dict (name, value, unit, target, note), so this package
+does not depend on mtrnn_lang.
+"""
 from __future__ import annotations
 
 import math
 import time
-
-from mtrnn_lang.bench import Figure
 
 from .objects import NAMES
 from .simulator import ICubSim, SimConfig
 from .tracker import ObjectTracker
 
 
-def sim_figures(seconds: float = 20.0) -> list[Figure]:
+def sim_figures(seconds: float = 20.0) -> list[dict]:
     """sim.realtime_factor: simulated / wall seconds, headless, hands and tracker on.
 
     Both arms, the torso and the fingers move along sinusoids while the tracker
@@ -40,6 +42,6 @@ def sim_figures(seconds: float = 20.0) -> list[Figure]:
         elapsed += time.perf_counter() - start
     sim.close()
     rtf = ticks / hz / elapsed
-    return [Figure('sim.realtime_factor', rtf, 'x real time', '>= 10',
-                   f'{ticks / hz:.0f} s simulated, {sim.config.physics_hz:g} Hz physics, tracker at 10 Hz, '
-                   'arms and fingers moving')]
+    return [dict(name='sim.realtime_factor', value=rtf, unit='x real time', target='>= 10',
+                 note=f'{ticks / hz:.0f} s simulated, {sim.config.physics_hz:g} Hz physics, tracker at 10 Hz, '
+                      'arms and fingers moving')]

@@ -1,7 +1,8 @@
 """Benchmark figures: what `mtrnn-lang bench` measures and prints.
 
 Each package registers callables under the ``mtrnn_lang.bench`` entry-point
-group; a callable returns a list of Figure. A ratio figure measures both sides
+group; a callable returns a list of Figure (or of dicts with Figure's fields,
+for packages that do not depend on this one). A ratio figure measures both sides
 in the same run, so it does not depend on how busy the machine is.
 """
 from __future__ import annotations

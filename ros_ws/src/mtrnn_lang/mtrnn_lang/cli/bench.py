@@ -19,7 +19,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..bench import registered
+    from ..bench import Figure, registered
     groups = registered()
     if args.list:
         print('\n'.join(sorted(groups)))
@@ -34,6 +34,7 @@ def run(args) -> int:
     for group in selected:
         print(f'[{group}] measuring ...', flush=True)
         for fig in groups[group].load()():
+            fig = fig if isinstance(fig, Figure) else Figure(**fig)
             if args.only and not any(fig.name == w or fig.name.startswith(w + '.') or w == group
                                      for w in args.only):
                 continue
