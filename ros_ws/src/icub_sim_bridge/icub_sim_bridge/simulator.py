@@ -30,7 +30,7 @@ import pybullet as pb
 from pybullet_utils import bullet_client
 
 from . import objects as obj
-from .joints import HEAD, MOTOR_JOINTS, TORSO as TORSO_JOINTS
+from .joints import MOTOR_JOINTS, TORSO as TORSO_JOINTS
 from .model import seated_urdf
 from .motors import motor_map
 
@@ -111,6 +111,9 @@ class ICubSim:
             self.map = motor_map()
             self._urdf_idx = [self._joint_index[j] for j in self.map.urdf_joints]
             self._forces = [_force(j) for j in self.map.urdf_joints]
+            self._movable = [i for i in range(c.getNumJoints(self.robot))
+                             if c.getJointInfo(self.robot, i)[2] == pb.JOINT_REVOLUTE]
+            self.ik_error = 0.0
             self._hand_motor = np.array([m[2:] in _HAND_MOTORS for m in MOTOR_JOINTS])
             self._table = self._make_table()
             self.objects: dict[str, int] = {}
@@ -347,22 +350,27 @@ class ICubSim:
         self._grasps = {}
 
     # -- inverse kinematics -----------------------------------------------------------------------
-    def arm_ik(self, side: str, position, down: bool = True, torso: bool = False,
-               iterations: int = 100, start: dict[str, float] | None = None) -> dict[str, float]:
+    def arm_ik(self, side: str, position, palm=(0.0, 0.0, -1.0), fingers=(1.0, 0.0, 0.0),
+               torso: bool = False, iterations: int = 100, start: dict[str, float] | None = None,
+               orientation_weight: float = 0.3) -> dict[str, float]:
         """Motor targets that put the ``side`` palm at world ``position`` (damped least squares).
 
-        ``down``: also turn the palm to face the table, fingers forward. Only the
-        arm's first seven joints move (and the torso when ``torso``), within their
-        limits. The simulation's state is restored afterwards.
+        ``palm`` and ``fingers``: world directions the palm faces and the fingers
+        point (default: palm down, fingers forward); ``palm=None`` sets position
+        only. Only the arm's first seven joints move (and the torso when ``torso``),
+        within their limits. ``start`` seeds the search (e.g. the previous
+        waypoint). The simulation's state is restored afterwards; the remaining
+        position error is left in ``self.ik_error`` (m).
         """
         c = self.client
         link = self._link_index[f'{side}_hand']
         free = [f'{side}_{j}' for j in _ARM7] + (list(TORSO_JOINTS) if torso else [])
         fidx = [self._joint_index[n] for n in free]
-        movable = [i for i in range(c.getNumJoints(self.robot)) if c.getJointInfo(self.robot, i)[2] == pb.JOINT_REVOLUTE]
+        movable = self._movable
         cols = [movable.index(i) for i in fidx]
         lo = self.map.lower[[_MOTOR_INDEX[n] for n in free]]
         hi = self.map.upper[[_MOTOR_INDEX[n] for n in free]]
+        want = None if palm is None else hand_axes(side, palm, fingers)
         base_rot = np.array(c.getMatrixFromQuaternion(c.getBasePositionAndOrientation(self.robot)[1])).reshape(3, 3)
         state = c.saveState()
         try:
@@ -370,29 +378,30 @@ class ICubSim:
             if start:
                 q = np.array([start.get(n, v) for n, v in zip(free, q)])
             goal = np.asarray(position, dtype=float)
+            err = np.zeros(3)
             for _ in range(iterations):
                 for i, v in zip(fidx, q):
                     c.resetJointState(self.robot, i, v)
                 ls = c.getLinkState(self.robot, link, computeForwardKinematics=True)
                 err = goal - np.array(ls[4])
-                rows = [err]
-                if down:
+                e = err
+                if want is not None:
                     rot = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
-                    want = _PALM_DOWN[side]
-                    # rotation error: half the sum of cross products of matching axes
-                    rows.append(0.3 * 0.5 * sum(np.cross(rot[:, k], want[:, k]) for k in range(3)))
-                e = np.concatenate(rows)
-                if np.linalg.norm(err) < 1e-3 and (not down or np.linalg.norm(e[3:]) < 1e-2):
+                    # Rotation error: half the sum of the cross products of matching axes.
+                    rot_err = 0.5 * sum(np.cross(rot[:, k], want[:, k]) for k in range(3))
+                    e = np.concatenate([err, orientation_weight * rot_err])
+                if np.linalg.norm(err) < 1e-3 and (want is None or np.linalg.norm(e[3:]) < 5e-3):
                     break
-                all_q = [c.getJointState(self.robot, i)[0] for i in movable]
-                jl, ja = c.calculateJacobian(self.robot, link, (0, 0, 0), all_q, [0.0] * len(all_q),
-                                             [0.0] * len(all_q))
+                all_q = [s[0] for s in c.getJointStates(self.robot, movable)]
+                zeros = [0.0] * len(all_q)
+                jl, ja = c.calculateJacobian(self.robot, link, (0, 0, 0), all_q, zeros, zeros)
                 # pybullet gives the Jacobian in the base frame; the base is turned to face +x.
                 J = base_rot @ np.array(jl)[:, cols]
-                if down:
-                    J = np.vstack([J, 0.3 * base_rot @ np.array(ja)[:, cols]])
+                if want is not None:
+                    J = np.vstack([J, orientation_weight * base_rot @ np.array(ja)[:, cols]])
                 dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(len(e)), e)
                 q = np.clip(q + np.clip(dq, -0.2, 0.2), lo, hi)
+            self.ik_error = float(np.linalg.norm(err))
         finally:
             c.restoreState(state)
             c.removeState(state)
@@ -438,26 +447,29 @@ class ICubSim:
 
 _MOTOR_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
 _ARM7 = ('shoulder_pitch', 'shoulder_roll', 'shoulder_yaw', 'elbow', 'wrist_prosup', 'wrist_pitch', 'wrist_yaw')
-#: Hand-link axes in the world (columns) with the palm facing down and the fingers forward:
-#: the palm faces the hand link's -y; the fingers point along -x (right hand) or +x (left).
-_PALM_DOWN = {'r': np.array([[-1.0, 0, 0], [0, 0, 1], [0, 1, 0]]),
-              'l': np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])}
 
 
-def _quaternion(m: np.ndarray) -> tuple[float, float, float, float]:
-    """(x, y, z, w) of rotation matrix ``m``."""
-    w = math.sqrt(max(0.0, 1 + m[0, 0] + m[1, 1] + m[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1 + m[0, 0] - m[1, 1] - m[2, 2])) / 2, m[2, 1] - m[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] + m[1, 1] - m[2, 2])) / 2, m[0, 2] - m[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1 - m[0, 0] - m[1, 1] + m[2, 2])) / 2, m[1, 0] - m[0, 1])
-    return x, y, z, w
+def hand_axes(side: str, palm, fingers) -> np.ndarray:
+    """World axes (columns) of the ``side`` hand link whose palm faces ``palm`` with fingers along ``fingers``.
+
+    The palm faces the hand link's -y; the fingers point along its -x (right hand) or +x (left).
+    """
+    n = np.asarray(palm, dtype=float)
+    n /= np.linalg.norm(n)
+    f = np.asarray(fingers, dtype=float)
+    f = f - (f @ n) * n
+    f /= np.linalg.norm(f)
+    x = -f if side == 'r' else f
+    y = -n
+    return np.column_stack([x, y, np.cross(x, y)])
+
+
 _HAND_MOTORS = ('hand_finger', 'thumb_oppose', 'thumb_proximal', 'thumb_distal', 'index_proximal',
                 'index_distal', 'middle_proximal', 'middle_distal', 'pinky')
-HEAD_INDEX = [_MOTOR_INDEX[m] for m in HEAD]
 # The eye links' local axes: gaze along +z, image up along -y (read off the URDF's eye frames).
 _EYE_GAZE = np.array([0.0, 0.0, 1.0])
-EYE_RADIUS = 0.02
 _EYE_UP = np.array([0.0, -1.0, 0.0])
+EYE_RADIUS = 0.02
 
 
 def _force(urdf_joint: str) -> float:
