@@ -11,9 +11,9 @@ import colorsys
 from dataclasses import dataclass
 
 #: Table top height in the world frame (robot root link at the origin, facing +x).
-TABLE_TOP_Z = -0.06
-TABLE_CENTRE = (0.36, 0.0)
-TABLE_HALF = (0.2, 0.42, 0.02)   # half extents (x, y, thickness/2)
+TABLE_TOP_Z = -0.02
+TABLE_CENTRE = (0.37, 0.0)
+TABLE_HALF = (0.19, 0.42, 0.02)   # half extents (x, y, thickness/2)
 TABLE_RGBA = (0.45, 0.43, 0.40, 1.0)
 
 #: The six locations (x, y) in front of the robot: three on its right (y < 0,

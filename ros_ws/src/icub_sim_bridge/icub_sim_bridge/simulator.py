@@ -12,10 +12,10 @@ primitive shapes. None of this changes what the hands can do to objects: palms
 and fingers still push, slide and pull them, and close on them.
 
 Grasp assist: pybullet's friction alone holds toys in the fingers unreliably at
-this step rate, so once the thumb and another finger (or the palm) of a hand
-touch an object while the hand is closed (``GRASP_CLOSURE``), the object is
-held by a fixed constraint to the hand at its current relative pose; it is let
-go when the hand opens again. Lifting therefore needs a real closed grasp.
+this step rate, so once two parts of a closed hand (``GRASP_CLOSURE``), at least
+one of them a finger or the thumb, touch an object, the object is held by a
+fixed constraint to the hand at its current relative pose; it is let go when
+the hand opens again. Lifting therefore needs the fingers closed on the object.
 """
 from __future__ import annotations
 
@@ -111,6 +111,7 @@ class ICubSim:
             self.map = motor_map()
             self._urdf_idx = [self._joint_index[j] for j in self.map.urdf_joints]
             self._forces = [_force(j) for j in self.map.urdf_joints]
+            self._names_by_index = {i: n for n, i in self._link_index.items()}
             self._movable = [i for i in range(c.getNumJoints(self.robot))
                              if c.getJointInfo(self.robot, i)[2] == pb.JOINT_REVOLUTE]
             self.ik_error = 0.0
@@ -285,6 +286,11 @@ class ICubSim:
         pos, orn = self.client.getBasePositionAndOrientation(self.objects[name])
         return np.array(pos), np.array(orn)
 
+    def palm_position(self, side: str) -> np.ndarray:
+        """World position of the ``side`` palm centre."""
+        pos, orn = self.link_pose(f'{side}_hand')
+        return pos + np.array(self.client.getMatrixFromQuaternion(orn)).reshape(3, 3) @ np.array(PALM_CENTRE[side])
+
     def link_pose(self, link: str) -> tuple[np.ndarray, np.ndarray]:
         """World (position, quaternion) of robot link ``link`` (e.g. 'r_hand', 'l_eye')."""
         s = self.client.getLinkState(self.robot, self._link_index[link], computeForwardKinematics=True)
@@ -307,7 +313,14 @@ class ICubSim:
 
     @property
     def _link_names(self) -> dict[int, str]:
-        return {i: n for n, i in self._link_index.items()}
+        return self._names_by_index
+
+    def hand_gap(self, name: str, side: str, within: float = 0.2) -> float:
+        """Distance from the nearest part of the ``side`` hand to object ``name`` (m; ``within`` if farther)."""
+        prefix = f'{side}_hand'
+        gaps = [cp[8] for cp in self.client.getClosestPoints(self.robot, self.objects[name], within)
+                if cp[3] >= 0 and self._link_names[cp[3]].startswith(prefix)]
+        return float(max(min(gaps), 0.0)) if gaps else within
 
     def held_object(self, side: str) -> str | None:
         """Name of the object the ``side`` hand holds by grasp assist, if any."""
@@ -330,9 +343,8 @@ class ICubSim:
                 continue
             for name, body in self.objects.items():
                 touching = self.hand_contacts(name, side)
-                thumb = any('thumb' in l for l in touching)
-                other = any(('index' in l or 'middle' in l or l == f'{side}_hand') for l in touching)
-                if thumb and other:
+                finger = any(l != f'{side}_hand' for l in touching)
+                if len(touching) >= 2 and finger:
                     hand = self._link_index[f'{side}_hand']
                     hp, ho = c.getLinkState(self.robot, hand)[4:6]
                     op, oo = c.getBasePositionAndOrientation(body)
@@ -352,7 +364,7 @@ class ICubSim:
     # -- inverse kinematics -----------------------------------------------------------------------
     def arm_ik(self, side: str, position, palm=(0.0, 0.0, -1.0), fingers=(1.0, 0.0, 0.0),
                torso: bool = False, iterations: int = 100, start: dict[str, float] | None = None,
-               orientation_weight: float = 0.3) -> dict[str, float]:
+               orientation_weight: float = 0.3, tool=None, elbow_above: float | None = 0.06) -> dict[str, float]:
         """Motor targets that put the ``side`` palm at world ``position`` (damped least squares).
 
         ``palm`` and ``fingers``: world directions the palm faces and the fingers
@@ -372,8 +384,13 @@ class ICubSim:
         hi = self.map.upper[[_MOTOR_INDEX[n] for n in free]]
         want = None if palm is None else hand_axes(side, palm, fingers)
         base_rot = np.array(c.getMatrixFromQuaternion(c.getBasePositionAndOrientation(self.robot)[1])).reshape(3, 3)
+        tool = np.asarray(PALM_CENTRE[side] if tool is None else tool, dtype=float)
         state = c.saveState()
         try:
+            ls = c.getLinkState(self.robot, link)
+            # pybullet's Jacobian point is relative to the link's centre of mass frame.
+            inertial_rot = np.array(c.getMatrixFromQuaternion(ls[3])).reshape(3, 3)
+            tool_com = inertial_rot.T @ (tool - np.array(ls[2]))
             q = np.array([c.getJointState(self.robot, i)[0] for i in fidx])
             if start:
                 q = np.array([start.get(n, v) for n, v in zip(free, q)])
@@ -383,10 +400,10 @@ class ICubSim:
                 for i, v in zip(fidx, q):
                     c.resetJointState(self.robot, i, v)
                 ls = c.getLinkState(self.robot, link, computeForwardKinematics=True)
-                err = goal - np.array(ls[4])
+                rot = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
+                err = goal - (np.array(ls[4]) + rot @ tool)
                 e = err
                 if want is not None:
-                    rot = np.array(c.getMatrixFromQuaternion(ls[5])).reshape(3, 3)
                     # Rotation error: half the sum of the cross products of matching axes.
                     rot_err = 0.5 * sum(np.cross(rot[:, k], want[:, k]) for k in range(3))
                     e = np.concatenate([err, orientation_weight * rot_err])
@@ -394,11 +411,20 @@ class ICubSim:
                     break
                 all_q = [s[0] for s in c.getJointStates(self.robot, movable)]
                 zeros = [0.0] * len(all_q)
-                jl, ja = c.calculateJacobian(self.robot, link, (0, 0, 0), all_q, zeros, zeros)
+                jl, ja = c.calculateJacobian(self.robot, link, tool_com.tolist(), all_q, zeros, zeros)
                 # pybullet gives the Jacobian in the base frame; the base is turned to face +x.
                 J = base_rot @ np.array(jl)[:, cols]
                 if want is not None:
                     J = np.vstack([J, orientation_weight * base_rot @ np.array(ja)[:, cols]])
+                if elbow_above is not None:
+                    elbow = self._link_index[f'{side}_forearm']
+                    ez = c.getLinkState(self.robot, elbow, computeForwardKinematics=True)[4][2]
+                    short = min(goal[2] + elbow_above, ELBOW_MIN_Z) - ez
+                    if short > 0:
+                        je = base_rot @ np.array(c.calculateJacobian(self.robot, elbow, (0, 0, 0), all_q, zeros,
+                                                                      zeros)[0])[:, cols]
+                        J = np.vstack([J, 0.5 * je[2:3]])
+                        e = np.concatenate([e, [0.5 * short]])
                 dq = J.T @ np.linalg.solve(J @ J.T + 1e-4 * np.eye(len(e)), e)
                 q = np.clip(q + np.clip(dq, -0.2, 0.2), lo, hi)
             self.ik_error = float(np.linalg.norm(err))
@@ -446,6 +472,12 @@ class ICubSim:
 
 
 _MOTOR_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
+#: Centre of the palm in each hand link's frame (from the palm's collision box).
+PALM_CENTRE = {'r': (-0.037, 0.009, 0.015), 'l': (0.04, 0.01, 0.016)}
+#: Height above which ``arm_ik`` never asks the elbow to be (see ``elbow_above``).
+ELBOW_MIN_Z = 0.10
+#: Palm surface to palm centre, and half the hand's width (index to little finger), metres.
+PALM_DEPTH, HAND_HALF_WIDTH = 0.034, 0.042
 _ARM7 = ('shoulder_pitch', 'shoulder_roll', 'shoulder_yaw', 'elbow', 'wrist_prosup', 'wrist_pitch', 'wrist_yaw')
 
 

@@ -1,0 +1,277 @@
+"""A scripted teacher: it performs any verb on any object at any location, in physics.
+
+The paper's teacher guided the iCub's arms by hand. Here the tracker first
+fixates the named object (the head moves before the hand), then the arm on the
+object's side, with the torso, performs the verb through keyframes placed
+relative to the object and solved by inverse kinematics, joined by
+minimum-jerk interpolation. The noun shapes the motion: approach height,
+stand-off and grip aperture follow the object's height and width. A seed adds
+human-like variability: keyframe timing (+-10%), amplitude (+-10%) and a small
+low-pass tremor on the arm joints, so no two demonstrations are alike.
+
+One demonstration is 100 control ticks (5 s at 20 Hz) after fixation.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from . import objects as obj
+from .effects import VERBS, Trace, achieved
+from .joints import MOTOR_JOINTS
+from .simulator import HAND_HALF_WIDTH, PALM_DEPTH, ICubSim
+
+FIST_REACH = 0.05  # palm centre to the knuckles of a loose fist, m
+from .tracker import ObjectTracker
+
+STEPS = 100            # ticks per demonstration (5 s at 20 Hz)
+FIXATION_TICKS = 60    # at most, before the demonstration starts
+TRACKER_EVERY = 2      # ticks per tracker update (10 Hz)
+_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
+
+#: Hand postures (motor values, radians) by name; the side prefix is added.
+HAND = {
+    'open': {'hand_finger': 0.3, 'thumb_oppose': 0.3, 'thumb_proximal': 0.0, 'thumb_distal': 0.0,
+             'index_proximal': 0.0, 'index_distal': 0.0, 'middle_proximal': 0.0, 'middle_distal': 0.0,
+             'pinky': 0.0},
+    'flat': {'hand_finger': 0.9, 'thumb_oppose': 0.1, 'thumb_proximal': 0.3, 'thumb_distal': 0.3,
+             'index_proximal': 0.0, 'index_distal': 0.0, 'middle_proximal': 0.0, 'middle_distal': 0.0,
+             'pinky': 0.0},
+    'point': {'hand_finger': 0.6, 'thumb_oppose': 0.6, 'thumb_proximal': 0.9, 'thumb_distal': 1.2,
+              'index_proximal': 0.0, 'index_distal': 0.0, 'middle_proximal': 1.5, 'middle_distal': 2.6,
+              'pinky': 4.2},
+    'hook': {'hand_finger': 0.8, 'thumb_oppose': 0.2, 'thumb_proximal': 0.4, 'thumb_distal': 0.4,
+             'index_proximal': 1.1, 'index_distal': 1.8, 'middle_proximal': 1.1, 'middle_distal': 1.8,
+             'pinky': 3.3},
+    'preshape': {'hand_finger': 0.5, 'thumb_oppose': 1.3, 'thumb_proximal': 0.1, 'thumb_distal': 0.2,
+                 'index_proximal': 0.1, 'index_distal': 0.2, 'middle_proximal': 0.1, 'middle_distal': 0.2,
+                 'pinky': 0.3},
+}
+
+
+def grip(width: float) -> dict[str, float]:
+    """Closed-hand posture for an object ``width`` metres across: narrower closes further."""
+    g = float(np.clip((0.07 - width) / 0.05, 0.0, 1.0))  # 0 for 7 cm, 1 for 2 cm
+    return {'hand_finger': 0.5, 'thumb_oppose': 1.3, 'thumb_proximal': 0.8 + 0.5 * g,
+            'thumb_distal': 1.0 + 0.8 * g, 'index_proximal': 1.0 + 0.5 * g, 'index_distal': 1.4 + 0.8 * g,
+            'middle_proximal': 1.0 + 0.5 * g, 'middle_distal': 1.4 + 0.8 * g, 'pinky': 3.0 + 1.0 * g}
+
+
+@dataclass
+class Keyframe:
+    """Where the palm centre should be at ``tick``, facing ``palm``, with hand posture ``hand``."""
+
+    tick: float
+    position: tuple[float, float, float] | None   # None: the arm's home posture
+    hand: dict[str, float]
+    palm: tuple[float, float, float] = (0.0, 0.0, -1.0)
+    fingers: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    torso: bool = False   # the torso joins the arm (else it keeps its posture)
+
+
+@dataclass
+class Demonstration:
+    """One recorded demonstration: the command, the 100 joint states, and what it achieved."""
+
+    verb: str
+    noun: str
+    location: int
+    seed: int
+    side: str
+    joints: np.ndarray                  # (100, 41) measured motor positions, radians
+    object_poses: np.ndarray            # (100, 7) position xyz + quaternion xyzw
+    tracker_targets: np.ndarray         # (100, 3) the tracker's estimate of the object position
+    achieved: bool
+    effect: str
+    fixation_ticks: int
+    trace: Trace = field(repr=False, default=None)
+
+
+class Demonstrator:
+    """Performs verbs in ``sim`` while ``tracker`` keeps the head on the object."""
+
+    def __init__(self, sim: ICubSim, tracker: ObjectTracker | None = None):
+        self.sim = sim
+        self.tracker = tracker or ObjectTracker(sim)
+
+    def fixate(self, noun: str) -> int:
+        """Turn the head to ``noun`` until the tracker fixates it; returns the ticks it took."""
+        self.tracker.set_target(noun)
+        for tick in range(FIXATION_TICKS):
+            if tick % TRACKER_EVERY == 0 and self.tracker.update().fixated:
+                return tick
+            self.sim.step(1)
+        return FIXATION_TICKS
+
+    def demonstrate(self, verb: str, noun: str, location: int, seed: int = 0,
+                    on_tick: Callable[[int], None] | None = None,
+                    on_start: Callable[[], None] | None = None) -> Demonstration:
+        """Reset the scene, fixate, and perform ``verb`` on ``noun`` at ``location``.
+
+        ``on_start`` runs once the head has fixated, before the first of the 100
+        ticks (the command is published there); ``on_tick(t)`` after each tick.
+        """
+        if verb not in VERBS:
+            raise ValueError(f'no demonstration for verb {verb!r}; verbs are {", ".join(VERBS)}')
+        sim = self.sim
+        sim.reset(noun, location, seed)
+        rng = np.random.default_rng([seed, VERBS.index(verb), obj.NAMES.index(noun), location])
+        fixation = self.fixate(noun)
+        side = 'r' if obj.LOCATIONS[location][1] < 0 else 'l'
+        plan = self._solve(side, self.keyframes(verb, noun, side, rng))
+        tremor = _tremor(rng, len(MOTOR_JOINTS))
+        pos, _ = sim.object_pose(noun)
+        trace = Trace(object_start=pos)
+        joints, poses, seen = [], [], []
+        if on_start:
+            on_start()
+        for t in range(STEPS):
+            targets = _interpolate(plan, t) + tremor[t] * _ARM_MASK[side]
+            head = sim.targets[_HEAD]
+            sim.set_target_vector(targets)
+            sim.set_targets({m: v for m, v in zip(_HEAD_NAMES, head)})  # the tracker owns the head
+            if t % TRACKER_EVERY == 0:
+                self.tracker.update()
+            sim.step(1)
+            joints.append(sim.joint_positions())
+            p, q = sim.object_pose(noun)
+            poses.append(np.concatenate([p, q]))
+            last = self.tracker.last.target
+            seen.append(last if last is not None else (seen[-1] if seen else p))
+            self._observe(trace, noun, side)
+            if on_tick:
+                on_tick(t)
+        trace.held = sim.held_object(side) == noun
+        ok, why = achieved(verb, trace)
+        return Demonstration(verb, noun, location, seed, side, np.array(joints), np.array(poses),
+                             np.array(seen), ok, why, fixation, trace)
+
+    # -- motion ----------------------------------------------------------------------------------
+    def keyframes(self, verb: str, noun: str, side: str, rng) -> list[Keyframe]:
+        """The verb's keyframes for ``noun`` (relative to where it is now), with seeded variability."""
+        spec = obj.OBJECTS[noun]
+        p, _ = self.sim.object_pose(noun)
+        x, y = p[0], p[1]
+        table = obj.TABLE_TOP_Z
+        top = table + spec.height
+        low = table + PALM_DEPTH + 0.008               # palm-down hand just clear of the table
+        r = spec.width / 2
+        inward = 1.0 if side == 'r' else -1.0          # towards the robot's midline
+        amp = rng.uniform(0.9, 1.1)
+        slow = rng.uniform(0.9, 1.1)
+        open_, flat = HAND['open'], HAND['flat']
+        above = top + PALM_DEPTH + 0.06
+        down = (0.0, 0.0, -1.0)
+
+        def k(tick, pos, hand, palm=down, fingers=(1.0, 0.0, 0.0), torso=True):
+            return Keyframe(min(tick * slow, STEPS - 1), pos, hand, palm, fingers, torso)
+
+        if verb in ('slide left', 'slide right'):
+            # The side of the flat hand sweeps the object sideways (+y is the robot's left).
+            d = 1.0 if verb == 'slide left' else -1.0
+            y0 = y - d * (r + HAND_HALF_WIDTH + 0.02)
+            y1 = y + d * (0.085 * amp - r - HAND_HALF_WIDTH + 0.02)
+            return [k(22, (x, y0, above), flat), k(40, (x, y0, low), flat),
+                    k(75, (x, y1, low), flat), k(92, (x, y1, above), flat)]
+        if verb == 'push':
+            # A loose fist behind the object pushes it away; its knuckles lead.
+            fist = HAND['hook']
+            x0 = x - r - FIST_REACH - 0.012
+            x1 = x0 + 0.085 * amp
+            return [k(22, (x0 + 0.03, y, above), fist), k(42, (x0, y, low + 0.005), fist),
+                    k(75, (x1, y, low + 0.005), fist), k(92, (x1, y, above), fist)]
+        if verb == 'pull':
+            # Curled fingers beyond the object rake it towards the robot.
+            x0 = x + r - 0.01
+            hook = HAND['hook']
+            return [k(22, (x0, y, above), open_), k(38, (x0, y, above), hook), k(50, (x0, y, low + 0.01), hook),
+                    k(80, (x0 - 0.08 * amp, y, low + 0.01), hook), k(94, (x0 - 0.08 * amp, y, above), hook)]
+        if verb == 'touch':
+            rest = top + PALM_DEPTH - 0.012   # pressing lightly: the palm meets the top
+            return [k(25, (x, y, top + 0.09), flat), k(45, (x, y, rest), flat),
+                    k(62, (x, y, rest), flat), k(85, (x, y, top + 0.1), flat)]
+        if verb == 'reach':
+            # The open hand comes to hover over the object, close but not touching.
+            near = (x, y, top + PALM_DEPTH + 0.022 * amp)
+            return [k(25, (x - 0.03, y, above + 0.03), open_), k(50, near, open_),
+                    k(70, near, open_), k(92, (x - 0.03, y, above + 0.03), open_)]
+        if verb == 'point':
+            # Leaning back, the hand behind and above the object, the index finger tilted 30 deg
+            # down at it: the iCub's wrist cannot aim steeper, nor its arm fold closer.
+            tilt = np.radians(30 * amp)
+            palm, fingers = (-np.sin(tilt), 0.0, -np.cos(tilt)), (np.cos(tilt), 0.0, -np.sin(tilt))
+            hand = (x - 0.17, y, top + 0.08)
+            pose = HAND['point']
+            return [k(30, hand, pose, palm, fingers, torso=True), k(55, hand, pose, palm, fingers, torso=True),
+                    k(75, hand, pose, palm, fingers, torso=True),
+                    k(95, (hand[0], hand[1], hand[2] + 0.04), pose, palm, fingers, torso=True)]
+        # grasp and lift: palm down on the object's top, fingers close over its front, thumb under the palm
+        at = (x - 0.012, y, top + PALM_DEPTH - 0.006)
+        closed = grip(spec.width)
+        frames = [k(24, (at[0], at[1], above), HAND['preshape']), k(44, at, HAND['preshape']),
+                  k(62, at, closed)]
+        if verb == 'lift':
+            frames.append(k(92, (at[0], at[1], at[2] + 0.11 * amp), closed))
+        else:
+            frames.append(k(92, at, closed))
+        return frames
+
+    def _solve(self, side: str, frames: list[Keyframe]) -> list[tuple[float, np.ndarray]]:
+        """Keyframes -> (tick, 41 motor targets), starting from the current posture."""
+        sim = self.sim
+        current = sim.joint_positions()
+        plan = [(0.0, current.copy())]
+        seed = None
+        for f in frames:
+            q = plan[-1][1].copy()
+            if f.position is not None:
+                ik = sim.arm_ik(side, f.position, palm=f.palm, fingers=f.fingers, torso=f.torso, start=seed)
+                seed = ik
+                for name, value in ik.items():
+                    q[_INDEX[name]] = value
+            for name, value in f.hand.items():
+                q[_INDEX[f'{side}_{name}']] = value
+            plan.append((f.tick, q))
+        return plan
+
+    def _observe(self, trace: Trace, noun: str, side: str) -> None:
+        sim = self.sim
+        p, _ = sim.object_pose(noun)
+        centre = p + np.array([0, 0, obj.OBJECTS[noun].height / 2])
+        trace.object_path.append(p)
+        trace.object_centre.append(centre)
+        trace.touched.append(bool(sim.robot_contacts(noun)))
+        trace.palm_distance.append(float(np.linalg.norm(sim.palm_position(side) - centre)))
+        _, orn = sim.link_pose(f'{side}_hand')
+        # An extended index points along the hand's finger axis (-x of the right hand link, +x of the left).
+        direction = np.array(sim.client.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 0] * (-1 if side == 'r' else 1)
+        distal, _ = sim.link_pose(f'{side}_hand_index_2')
+        trace.index_tip.append(distal + 0.025 * direction)
+        trace.index_dir.append(direction)
+        trace.hand_gap.append(sim.hand_gap(noun, side))
+
+
+def _interpolate(plan: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
+    """Minimum-jerk interpolation of the keyframe targets at tick ``t``."""
+    for (t0, q0), (t1, q1) in zip(plan, plan[1:]):
+        if t <= t1:
+            s = np.clip((t - t0) / max(t1 - t0, 1e-6), 0.0, 1.0)
+            return q0 + (q1 - q0) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+    return plan[-1][1]
+
+
+def _tremor(rng, n: int, amplitude: float = 0.006) -> np.ndarray:
+    """(STEPS, n) low-pass noise in radians: a physiological tremor of a few millimetres."""
+    noise = rng.normal(0.0, amplitude, (STEPS + 10, n))
+    kernel = np.ones(5) / 5
+    smooth = np.stack([np.convolve(noise[:, j], kernel, mode='same') for j in range(n)], axis=1)
+    return smooth[5:STEPS + 5] * np.sqrt(5)
+
+
+_HEAD_NAMES = MOTOR_JOINTS[:6]
+_HEAD = [_INDEX[m] for m in _HEAD_NAMES]
+_ARM_MASK = {side: np.array([1.0 if m.startswith(f'{side}_') and m[2:] in (
+    'shoulder_pitch', 'shoulder_roll', 'shoulder_yaw', 'elbow', 'wrist_prosup') else 0.0 for m in MOTOR_JOINTS])
+    for side in 'lr'}
