@@ -13,7 +13,8 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', ['mtrnn_lang/config/graph.yaml']),
     ],
-    install_requires=['setuptools', 'numpy', 'PyYAML', 'som_codec', 'icub_sim_bridge'],
+    install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags', 'mcap', 'tqdm', 'matplotlib', 'som_codec',
+                      'icub_sim_bridge'],
     zip_safe=True,
     maintainer='mtrnn-lang maintainers',
     maintainer_email='maintainers@mtrnn-lang.invalid',
@@ -24,6 +25,7 @@ setup(
         'console_scripts': [
             'mtrnn-lang = mtrnn_lang.cli:main',
             'command_parser = mtrnn_lang.parser_node:main',
+            'recorder = mtrnn_lang.recorder_node:main',
         ],
         # One CLI verb per module (ros2cli style); other packages add their own.
         'mtrnn_lang.commands': [
@@ -31,14 +33,18 @@ setup(
             'bringup = mtrnn_lang.cli.bringup',
             'bench = mtrnn_lang.cli.bench',
             'demo = mtrnn_lang.cli.demo',
+            'record = mtrnn_lang.cli.record',
+            'dataset = mtrnn_lang.cli.dataset',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [
             'command_parser = mtrnn_lang.parser_node',
+            'recorder = mtrnn_lang.recorder_node',
         ],
         # Benchmark figures: a callable returning a list of bench.Figure.
         'mtrnn_lang.bench': [
             'parser = mtrnn_lang.benchmarks:parser_figures',
+            'record = mtrnn_lang.benchmarks:record_figures',
         ],
     },
 )

@@ -53,7 +53,7 @@ HAND = {
 
 def grip(width: float) -> dict[str, float]:
     """Closed-hand posture for an object ``width`` metres across: narrower closes further."""
-    g = float(np.clip((0.07 - width) / 0.05, 0.0, 1.0))  # 0 for 7 cm, 1 for 2 cm
+    g = float(np.clip((0.085 - width) / 0.05, 0.0, 1.0))  # 0 for 8.5 cm, 1 for 3.5 cm
     return {'hand_finger': 0.5, 'thumb_oppose': 1.3, 'thumb_proximal': 0.8 + 0.5 * g,
             'thumb_distal': 1.0 + 0.8 * g, 'index_proximal': 1.0 + 0.5 * g, 'index_distal': 1.4 + 0.8 * g,
             'middle_proximal': 1.0 + 0.5 * g, 'middle_distal': 1.4 + 0.8 * g, 'pinky': 3.0 + 1.0 * g}
@@ -99,6 +99,7 @@ class Demonstrator:
     def fixate(self, noun: str) -> int:
         """Turn the head to ``noun`` until the tracker fixates it; returns the ticks it took."""
         self.tracker.set_target(noun)
+        self.tracker.reset()
         for tick in range(FIXATION_TICKS):
             if tick % TRACKER_EVERY == 0 and self.tracker.update().fixated:
                 return tick
@@ -179,12 +180,12 @@ class Demonstrator:
             # A loose fist behind the object pushes it away; its knuckles lead.
             fist = HAND['hook']
             x0 = x - r - FIST_REACH - 0.012
-            x1 = x0 + 0.085 * amp
+            x1 = x0 + 0.1 * amp
             return [k(22, (x0 + 0.03, y, above), fist), k(42, (x0, y, low + 0.005), fist),
                     k(75, (x1, y, low + 0.005), fist), k(92, (x1, y, above), fist)]
         if verb == 'pull':
             # Curled fingers beyond the object rake it towards the robot.
-            x0 = x + r - 0.01
+            x0 = x + r - 0.015
             hook = HAND['hook']
             return [k(22, (x0, y, above), open_), k(38, (x0, y, above), hook), k(50, (x0, y, low + 0.01), hook),
                     k(80, (x0 - 0.08 * amp, y, low + 0.01), hook), k(94, (x0 - 0.08 * amp, y, above), hook)]
@@ -214,8 +215,8 @@ class Demonstrator:
                   k(62, at, closed)]
         if verb == 'lift':
             frames.append(k(92, (at[0], at[1], at[2] + 0.11 * amp), closed))
-        else:
-            frames.append(k(92, at, closed))
+        else:  # hold it closed on the table: the hand keeps pressing down a little
+            frames.append(k(92, (at[0], at[1], at[2] - 0.012), closed))
         return frames
 
     def _solve(self, side: str, frames: list[Keyframe]) -> list[tuple[float, np.ndarray]]:

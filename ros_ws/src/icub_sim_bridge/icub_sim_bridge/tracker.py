@@ -52,7 +52,14 @@ class ObjectTracker:
     def set_target(self, name: str | None) -> None:
         if name is not None and name not in obj.OBJECTS:
             raise ValueError(f'unknown object {name!r}; objects are {", ".join(obj.NAMES)}')
+        if name != self.target:
+            self.reset()
         self.target = name
+
+    def reset(self) -> None:
+        """Forget what was seen (a new scene or a new target)."""
+        self.last = TrackResult(False)
+        self._search_phase = 0.0
 
     # -- vision --------------------------------------------------------------------------------
     def find(self, image: np.ndarray, name: str) -> tuple[float, float, int] | None:

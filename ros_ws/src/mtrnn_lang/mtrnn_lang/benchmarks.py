@@ -56,3 +56,24 @@ def parser_figures(n_commands: int = 500, window: int = 8) -> list[Figure]:
     return [Figure('parser.commands_per_second', n_commands / elapsed, 'commands/s', '>= 100',
                    f'{n_commands} commands, {window} in flight, parser in its own process')]
 
+
+
+def record_figures(n_demos: int = 18, workers: int = 2) -> list[Figure]:
+    """record.demos_per_minute: demonstrations recorded to bags per minute, as `mtrnn-lang record` runs.
+
+    Two verbs of every kind of motion over three nouns and three locations, in
+    ``workers`` simulator processes; the full 486 must record in 15 minutes.
+    """
+    import subprocess
+    import sys
+
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', out, '--workers', str(workers),
+               '--verbs', 'slide left', 'lift', '--nouns', 'ball', 'cup', 'hammer', '--locations', '0', '2', '4']
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        elapsed = time.perf_counter() - start
+    rate = n_demos / elapsed * 60
+    return [Figure('record.demos_per_minute', rate, 'demos/min', '>= 32.4',
+                   f'{n_demos} demonstrations, {workers} workers, process start included; '
+                   f'486 would take {486 / rate:.1f} min')]

@@ -20,3 +20,24 @@ MODALITIES = {
     'vision': slice(len(LANGUAGE), len(LANGUAGE) + len(VISION)),
     'motor': slice(len(LANGUAGE) + len(VISION), STEP_DIM),
 }
+
+
+def limits():
+    """(lower, upper) of each of the 43 numbers: [0, 1] for verb and noun, joint limits for joints."""
+    import numpy as np
+
+    from icub_sim_bridge.motors import motor_map
+    m = motor_map()
+    return np.concatenate([[0.0, 0.0], m.lower]), np.concatenate([[1.0, 1.0], m.upper])
+
+
+def normalise(steps):
+    """Map raw steps (..., 43) (radians for joints) to [0, 1] by the limits."""
+    lo, hi = limits()
+    return (steps - lo) / (hi - lo)
+
+
+def denormalise(x):
+    """Inverse of ``normalise``."""
+    lo, hi = limits()
+    return x * (hi - lo) + lo

@@ -1,0 +1,75 @@
+"""Record demonstrations: the scripted teacher performs verbs on objects in the simulator.
+
+One rosbag2 (MCAP) bag per demonstration under OUT/bags, and OUT/manifest.jsonl
+(verb, noun, location, index = verb*54 + noun*6 + location, seed, achieved).
+All 486 by default; an interrupted run resumes without redoing finished bags.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+
+def add_arguments(parser):
+    parser.add_argument('--out', type=Path, required=True, help='dataset folder (created; resumed if it exists)')
+    parser.add_argument('--verbs', nargs='+', metavar='VERB', help='only these verbs (e.g. lift "slide left")')
+    parser.add_argument('--nouns', nargs='+', metavar='NOUN', help='only these nouns (e.g. ball cup)')
+    parser.add_argument('--locations', nargs='+', type=int, metavar='L', help='only these locations (0-5)')
+    parser.add_argument('--workers', type=int, default=2, help='simulator processes (default: %(default)s)')
+    parser.add_argument('--seed', type=int, default=0, help='variability seed of the teacher (default: 0)')
+    parser.add_argument('--dictionary', default='9x9', help='dictionary whose words are demonstrated (9x9)')
+    parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
+
+
+def run(args) -> int:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from tqdm import tqdm
+
+    from .. import dictionary
+    from ..recording import _init_worker, _record_in_worker, finished, jobs, write_manifest
+
+    d = dictionary.load(args.dictionary, args.dictionary_file)
+    from icub_sim_bridge.effects import VERBS
+    from icub_sim_bridge.objects import NAMES
+    for kind, given, known in (('verb', args.verbs, d.verbs), ('noun', args.nouns, d.nouns)):
+        bad = [w for w in given or [] if w not in known]
+        if bad:
+            print(f'error: unknown {kind}(s) {bad}; the {d.name} dictionary has {", ".join(known)}', file=sys.stderr)
+            return 2
+    missing = [v for v in d.verbs if v not in VERBS] + [n for n in d.nouns if n not in NAMES]
+    if missing:
+        print(f'error: the simulator cannot demonstrate {missing} (no skill or object for them)', file=sys.stderr)
+        return 2
+    todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed)
+    args.out.mkdir(parents=True, exist_ok=True)
+    done = finished(args.out)
+    todo = [j for j in todo_all if j.name not in done]
+    print(f'{len(todo_all)} demonstrations: {len(todo_all) - len(todo)} already recorded, {len(todo)} to go, '
+          f'{args.workers} worker(s) -> {args.out}')
+    start = time.monotonic()
+    failed = 0
+    with tqdm(total=len(todo), unit='demo', dynamic_ncols=True) as bar:
+        if args.workers <= 1:
+            _init_worker(args.dictionary, args.dictionary_file)
+            results = (_record_in_worker((j, str(args.out))) for j in todo)
+            for row in results:
+                failed += not row['achieved']
+                bar.set_postfix(effect_failures=failed)
+                bar.update()
+        else:
+            with ProcessPoolExecutor(args.workers, initializer=_init_worker,
+                                     initargs=(args.dictionary, args.dictionary_file)) as pool:
+                futures = [pool.submit(_record_in_worker, (j, str(args.out))) for j in todo]
+                for fut in as_completed(futures):
+                    row = fut.result()
+                    failed += not row['achieved']
+                    bar.set_postfix(effect_failures=failed)
+                    bar.update()
+    rows = write_manifest(args.out)
+    minutes = (time.monotonic() - start) / 60
+    achieved = sum(r['achieved'] for r in rows)
+    print(f'recorded {len(todo)} in {minutes:.1f} min; {len(rows)} bags in {args.out}, '
+          f'{achieved}/{len(rows)} achieved their verb\'s effect ({100 * achieved / max(len(rows), 1):.1f}%)')
+    return 0

@@ -1,0 +1,86 @@
+"""recorder node: record what runs on the graph into a rosbag2 (MCAP) bag, atomically.
+
+Subscribes to /command, /semantic_command, /command_status, /joint_states,
+/tracker/target, /tracker/fixated, /clock and every /objects/<name>/pose, and
+writes each message as it arrives, stamped with the time it was received. The
+bag appears at ``<out>/<name>`` only when the node stops (Ctrl-C, or after
+``duration`` seconds), so a bag is complete or absent. A user records their own
+demonstrations this way, e.g. while guiding the simulated arm.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PointStamped, PoseStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool, Float32MultiArray, String
+
+from icub_sim_bridge.objects import NAMES
+
+from .bags import BagWriter
+from .ros import localhost_only
+
+TOPICS = {
+    '/command': String, '/semantic_command': Float32MultiArray, '/command_status': DiagnosticStatus,
+    '/joint_states': JointState, '/tracker/target': PointStamped, '/tracker/fixated': Bool, '/clock': Clock,
+}
+OBJECT_TOPIC = '/objects/{}/pose'
+
+
+class RecorderNode(Node):
+    """Writes every message of the recorded topics to one bag."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        out = Path(self.declare_parameter('out', 'recordings').value)
+        name = self.declare_parameter('name', '').value or time.strftime('demo_%Y%m%d_%H%M%S')
+        self.duration = self.declare_parameter('duration', 0.0).value  # s; 0 = until stopped
+        objects = self.declare_parameter('objects', list(NAMES)).value
+        self.writer = BagWriter(out / name, metadata={'recorded_by': 'recorder node'})
+        self.count = 0
+        topics = dict(TOPICS)
+        topics.update({OBJECT_TOPIC.format(n): PoseStamped for n in objects})
+        for topic, msgtype in topics.items():
+            self.create_subscription(msgtype, topic, lambda msg, t=topic: self.on_message(t, msg), 50)
+        self.started = time.monotonic()
+        if self.duration > 0:
+            self.create_timer(0.1, self.check_duration)
+        self.get_logger().info(f'recording {len(topics)} topics to {out / name}')
+
+    def on_message(self, topic: str, msg) -> None:
+        self.writer.write_msg(topic, msg, time.time_ns())
+        self.count += 1
+
+    def check_duration(self) -> None:
+        if time.monotonic() - self.started >= self.duration:
+            raise SystemExit(0)
+
+    def finish(self) -> None:
+        path = self.writer.close()
+        self.get_logger().info(f'wrote {self.count} messages to {path}')
+
+
+def main(args=None):
+    localhost_only()
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RecorderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
+        pass
+    finally:
+        if node is not None:
+            node.finish()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

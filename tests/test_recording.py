@@ -1,0 +1,117 @@
+"""Demonstrations recorded to bags, read back with rosbags and the mcap library, loaded as arrays."""
+import glob
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from mtrnn_lang import dictionary
+from mtrnn_lang.bags import BagWriter, read_bag
+from mtrnn_lang.dataset import load
+from mtrnn_lang.holdout import held_out
+from som_codec.layout import STEP_DIM, denormalise, normalise
+
+
+def record(out, *args):
+    return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(out), *args],
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope='module')
+def dataset_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp('demos')
+    r = record(out, '--verbs', 'lift', 'push', '--nouns', 'ball', 'tractor', '--locations', '1', '4',
+               '--workers', '2')
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+def test_record_writes_bags_and_a_manifest(dataset_dir):
+    rows = [json.loads(line) for line in (dataset_dir / 'manifest.jsonl').read_text().splitlines()]
+    assert len(rows) == 8
+    assert {(r['verb'], r['noun']) for r in rows} == {(v, n) for v in ('lift', 'push') for n in ('ball', 'tractor')}
+    lift_ball_1 = next(r for r in rows if r['verb'] == 'lift' and r['noun'] == 'ball' and r['location'] == 1)
+    assert lift_ball_1['index'] == 8 * 54 + 2 * 6 + 1
+    assert sum(r['achieved'] for r in rows) >= 7
+
+
+def test_bags_are_readable_with_rosbags_and_mcap(dataset_dir):
+    bag = sorted((dataset_dir / 'bags').glob('[0-9]*'))[0]
+    topics = {}
+    for topic, _, msg in read_bag(bag):
+        topics.setdefault(topic, []).append(msg)
+    assert len(topics['/joint_states']) == 100 and len(topics['/joint_states'][0].name) == 41
+    assert topics['/command'][0].data.endswith('the ball') or topics['/command'][0].data.endswith('the tractor')
+    assert len(topics['/semantic_command'][0].data) == 2
+    with open(glob.glob(str(bag / '*.mcap'))[0], 'rb') as f:
+        summary = make_reader(f).get_summary()
+    assert '/joint_states' in {c.topic for c in summary.channels.values()}
+    assert summary.statistics.message_count == sum(len(v) for v in topics.values())
+
+
+def test_loader_returns_normalised_sequences_and_splits(dataset_dir):
+    ds = load(dataset_dir)
+    assert ds.steps.shape == (8, 100, STEP_DIM) and ds.steps.dtype == np.float32
+    assert ds.steps.min() >= -0.01 and ds.steps.max() <= 1.01
+    d = dictionary.load()
+    assert np.allclose(ds.steps[:, :, 0], [[d.verbs[v]] * 100 for v in ds.verbs])
+    raw = ds.raw()
+    np.testing.assert_allclose(normalise(raw), ds.steps, atol=1e-6)
+    np.testing.assert_allclose(denormalise(ds.steps.astype(np.float64)), raw, atol=1e-9)
+    assert set(ds.select(verbs=['lift']).verbs) == {'lift'}
+    train, test = ds.split({('push', 'ball')})
+    assert len(test) == 2 and ('push', 'ball') not in set(zip(train.verbs, train.nouns))
+    set1 = held_out('set1', ds.dictionary)
+    assert all((v, n) not in set1 for v, n in zip(ds.verbs, ds.nouns))  # none of these are in set 1
+
+
+def test_a_truncated_bag_is_named_and_skipped(dataset_dir, tmp_path, capsys):
+    import shutil
+    copy = tmp_path / 'copy'
+    shutil.copytree(dataset_dir, copy)
+    victim = sorted((copy / 'bags').glob('[0-9]*'))[0]
+    mcap = next(victim.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 3])
+    ds = load(copy)
+    assert len(ds) == 7
+    assert ds.skipped and victim.name in ds.skipped[0][0]
+    assert victim.name in capsys.readouterr().err
+
+
+def test_record_resumes_without_redoing_finished_bags(dataset_dir):
+    before = {p.name: p.stat().st_mtime_ns for p in (dataset_dir / 'bags').glob('[0-9]*')}
+    r = record(dataset_dir, '--verbs', 'lift', 'push', '--nouns', 'ball', 'tractor', '--locations', '1', '4',
+               '--workers', '1')
+    assert r.returncode == 0 and '8 already recorded, 0 to go' in r.stdout
+    after = {p.name: p.stat().st_mtime_ns for p in (dataset_dir / 'bags').glob('[0-9]*')}
+    assert before == after
+
+
+def test_record_rejects_unknown_words(tmp_path):
+    r = record(tmp_path, '--verbs', 'fly')
+    assert r.returncode == 2 and "unknown verb(s) ['fly']" in r.stderr
+
+
+def test_dataset_info_reports_effect_rates(dataset_dir):
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'dataset', 'info', str(dataset_dir)],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert 'effect rate by verb' in r.stdout and 'lift' in r.stdout and '8 usable' in r.stdout
+    assert (dataset_dir / 'dataset.png').stat().st_size > 1000
+
+
+def test_an_aborted_bag_leaves_nothing(tmp_path):
+    from std_msgs.msg import String
+    with pytest.raises(RuntimeError):
+        with BagWriter(tmp_path / 'b') as w:
+            w.write_msg('/command', String(data='lift ball'), 1)
+            raise RuntimeError('interrupted')
+    assert not (tmp_path / 'b').exists()
+    with BagWriter(tmp_path / 'b') as w:
+        w.write_msg('/command', String(data='lift ball'), 1)
+    assert [m.data for _, _, m in read_bag(tmp_path / 'b')] == ['lift ball']
+    with pytest.raises(FileExistsError):
+        BagWriter(tmp_path / 'b')
