@@ -28,7 +28,12 @@ demo: setup
 	$(BIN)/mtrnn-lang demo "lift the ball"
 
 bench: setup
-	$(BIN)/mtrnn-lang bench --json out/bench.json
+	mkdir -p out && $(BIN)/mtrnn-lang bench --json out/bench.json
+
+# All 486 demonstrations (9 verbs x 9 nouns x 6 locations) to data/demos; resumes.
+record: setup
+	$(BIN)/mtrnn-lang record --out data/demos
+	$(BIN)/mtrnn-lang dataset info data/demos
 
 # Builds the three ament_python packages with colcon against the venv's ROS.
 colcon: setup
