@@ -35,6 +35,7 @@ setup(
             'demo = mtrnn_lang.cli.demo',
             'record = mtrnn_lang.cli.record',
             'dataset = mtrnn_lang.cli.dataset',
+            'som = mtrnn_lang.cli.som',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [
@@ -45,6 +46,7 @@ setup(
         'mtrnn_lang.bench': [
             'parser = mtrnn_lang.benchmarks:parser_figures',
             'record = mtrnn_lang.benchmarks:record_figures',
+            'som = mtrnn_lang.benchmarks:som_figures',
         ],
     },
 )

@@ -19,8 +19,13 @@ setup(
     license='Apache-2.0',
     tests_require=['pytest'],
     entry_points={
-        'console_scripts': [],
-        'mtrnn_lang.nodes': [],
-        'mtrnn_lang.bench': [],
+        'console_scripts': [
+            'som_encoder = som_codec.encoder_node:main',
+            'som_decoder = som_codec.decoder_node:main',
+        ],
+        'mtrnn_lang.nodes': [
+            'som_encoder = som_codec.encoder_node',
+            'som_decoder = som_codec.decoder_node',
+        ],
     },
 )

@@ -77,3 +77,51 @@ def record_figures(n_demos: int = 18, workers: int = 2) -> list[Figure]:
     return [Figure('record.demos_per_minute', rate, 'demos/min', '>= 32.4',
                    f'{n_demos} demonstrations, {workers} workers, process start included; '
                    f'486 would take {486 / rate:.1f} min')]
+
+
+def bench_dataset() -> Path:
+    """The full 486-demonstration set for benchmarks: $MTRNN_LANG_DATA, data/demos, or recorded once into
+    ~/.cache/mtrnn_lang/demos (about 3 minutes on 2 cores; resumed if interrupted)."""
+    import os
+    import subprocess
+    import sys
+
+    from .recording import finished
+    for candidate in (os.environ.get('MTRNN_LANG_DATA'), 'data/demos'):
+        if candidate and len(finished(Path(candidate))) >= 486:
+            return Path(candidate)
+    cache = Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache')) / 'mtrnn_lang' / 'demos'
+    if len(finished(cache)) < 486:
+        print(f'recording the 486 demonstrations for the benchmarks into {cache} ...', flush=True)
+        subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(cache)], check=True)
+    return cache
+
+
+def som_figures() -> list[Figure]:
+    """som.train_seconds, som.motor_decode_rms (held-out demonstrations, set 1), som.step_ms."""
+    import numpy as np
+
+    from som_codec.codec import Codec
+    from som_codec.layout import MODALITIES
+
+    from .dataset import load
+    from .holdout import held_out
+
+    ds = load(bench_dataset(), quiet=True)
+    start = time.perf_counter()
+    Codec.fit(ds.steps, log=None)
+    train_s = time.perf_counter() - start
+    train, test = ds.split(held_out('set1', ds.dictionary))
+    codec = Codec.fit(train.steps, log=None)
+    motor = test.steps.reshape(-1, 43)[:, MODALITIES['motor']].astype(np.float64)
+    rms = codec.soms['motor'].decode_rms(motor)
+    steps = test.steps.reshape(-1, 43)[:500].astype(np.float64)
+    start = time.perf_counter()
+    for step in steps:
+        codec.decode(codec.encode(step))
+    step_ms = (time.perf_counter() - start) / len(steps) * 1000
+    sizes = ' + '.join(f'{s.config.rows}x{s.config.cols}' for s in codec.soms.values())
+    return [Figure('som.train_seconds', train_s, 's', '<= 60', f'all three maps ({sizes}) on {len(ds)} sequences'),
+            Figure('som.motor_decode_rms', rms, 'normalised', '<= 0.005',
+                   f'decode(encode(x)) on {len(test)} held-out (set 1) sequences, maps trained without them'),
+            Figure('som.step_ms', step_ms, 'ms', '<= 1', 'encode + decode of one 43-number step, 704 units')]

@@ -23,7 +23,9 @@ SETS_3X3 = {'set1': [(0, 0), (1, 1), (2, 2)], 'set2': [(0, 2), (1, 1), (2, 0)]}
 
 
 def held_out(name: str, dictionary: Dictionary) -> set[tuple[str, str]]:
-    """The (verb word, noun word) pairs that held-out set ``name`` removes, in ``dictionary``."""
+    """The (verb word, noun word) pairs that held-out set ``name`` removes, in ``dictionary`` ('none': none)."""
+    if name == 'none':
+        return set()
     verbs = sorted(dictionary.verbs, key=dictionary.verbs.get)
     nouns = sorted(dictionary.nouns, key=dictionary.nouns.get)
     if dictionary.name == '3x3':

@@ -1,0 +1,44 @@
+"""Train the three SOM codecs (language, vision, motor) from recorded demonstrations.
+
+`mtrnn-lang som train --data DIR --out codec.npz [--holdout set1]` fits the
+maps on the training combinations only and prints their quality on the
+held-out ones; `mtrnn-lang train` does this as its first stage.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+
+def add_arguments(parser):
+    sub = parser.add_subparsers(dest='action', metavar='ACTION', required=True)
+    t = sub.add_parser('train', help='fit the maps and save them as one .npz')
+    t.add_argument('--data', type=Path, required=True, help='a `mtrnn-lang record` folder')
+    t.add_argument('--out', type=Path, required=True, help='codec file to write (.npz)')
+    t.add_argument('--holdout', default='none', help='none, set1, set2 or set3: combinations kept out of training')
+    t.add_argument('--dictionary', default='9x9', help='9x9 or 3x3 (default: 9x9)')
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from som_codec.codec import Codec
+    from som_codec.layout import MODALITIES
+
+    from .. import dictionary
+    from ..dataset import load
+    from ..holdout import held_out
+    ds = load(args.data, dictionary.load(args.dictionary))
+    train, test = ds.split(held_out(args.holdout, ds.dictionary) if args.holdout != 'none' else set())
+    print(f'training SOMs on {len(train)} sequences ({len(test)} held out)')
+    t0 = time.perf_counter()
+    codec = Codec.fit(train.steps)
+    print(f'trained in {time.perf_counter() - t0:.1f} s')
+    check = test if len(test) else train
+    x = check.steps.reshape(-1, 43)[:: max(1, len(check) * 100 // 3000)].astype(np.float64)
+    for m, s in codec.soms.items():
+        print(f'  {m:8s} decode RMS on {"held-out" if len(test) else "training"} steps: '
+              f'{s.decode_rms(x[:, MODALITIES[m]]):.5f} (normalised units)')
+    codec.save(args.out)
+    print(f'wrote {args.out} ({codec.io_size} IO units)')
+    return 0

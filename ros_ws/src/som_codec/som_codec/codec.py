@@ -1,0 +1,103 @@
+"""The three SOMs of the paper, one per modality, as one codec for the 43-number time step.
+
+language (verb, noun), vision (the 6 head joints: object location) and motor
+(torso and both arms, 35 joints) each have a map; a step's code is the
+concatenation of the three distributions, the MTRNN's IO layer (softmax per
+group). The default sizes, 8x8 + 8x8 + 24x24 = 704 units, are the IO size of
+the paper's network.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import layout
+from .som import SOM, SomConfig, SomFileError, load_npz, save_npz
+
+
+def _default(rows, cols, epochs, temperature=1.0):
+    return field(default_factory=lambda: SomConfig(rows=rows, cols=cols, epochs=epochs, temperature=temperature))
+
+
+@dataclass
+class CodecConfig:
+    """One SomConfig per modality."""
+
+    language: SomConfig = _default(8, 8, 60)
+    vision: SomConfig = _default(8, 8, 6)
+    motor: SomConfig = _default(24, 24, 6)
+    max_samples: int = 50000   # at most this many time steps per map, drawn evenly (486 x 100 fit)
+
+
+MODALITIES = tuple(layout.MODALITIES)   # ('language', 'vision', 'motor')
+
+
+class Codec:
+    """Encode 43-number steps (normalised) into IO codes and back."""
+
+    def __init__(self, soms: dict[str, SOM]):
+        missing = [m for m in MODALITIES if m not in soms]
+        if missing:
+            raise ValueError(f'codec needs a SOM for {missing}')
+        self.soms = soms
+        self.groups: dict[str, slice] = {}
+        start = 0
+        for m in MODALITIES:
+            self.groups[m] = slice(start, start + soms[m].units)
+            start += soms[m].units
+        self.io_size = start
+
+    @classmethod
+    def fit(cls, steps: np.ndarray, config: CodecConfig | None = None, log=print) -> 'Codec':
+        """Train the three maps on normalised sequences ``steps`` (N, T, 43) (training combinations only)."""
+        cfg = config or CodecConfig()
+        flat = np.asarray(steps, dtype=np.float64).reshape(-1, layout.STEP_DIM)
+        soms = {}
+        for m in MODALITIES:
+            data = flat[:, layout.MODALITIES[m]]
+            if m == 'language':
+                data = np.unique(data.round(6), axis=0)  # one point per verb-noun combination
+            elif len(data) > cfg.max_samples:
+                data = data[np.linspace(0, len(data) - 1, cfg.max_samples).astype(int)]
+            t0 = time.perf_counter()
+            soms[m] = SOM.fit(data, getattr(cfg, m))
+            if log:
+                s = soms[m]
+                log(f'  {m:8s} SOM {s.config.rows}x{s.config.cols} on {len(data)} samples: '
+                    f'{time.perf_counter() - t0:.1f} s, quantisation error {s.quantisation_error(data):.4f}, '
+                    f'topographic error {s.topographic_error(data):.3f}')
+        return cls(soms)
+
+    def encode(self, steps: np.ndarray) -> np.ndarray:
+        """IO codes (..., io_size) of normalised steps (..., 43)."""
+        steps = np.asarray(steps, dtype=np.float64)
+        return np.concatenate([self.soms[m].encode(steps[..., layout.MODALITIES[m]]) for m in MODALITIES], axis=-1)
+
+    def decode(self, codes: np.ndarray, method: str = 'loglinear') -> np.ndarray:
+        """Normalised steps (..., 43) from IO codes (..., io_size)."""
+        codes = np.asarray(codes, dtype=np.float64)
+        return np.concatenate([self.soms[m].decode(codes[..., self.groups[m]], method) for m in MODALITIES],
+                              axis=-1)
+
+    def decode_modality(self, codes: np.ndarray, modality: str, method: str = 'loglinear') -> np.ndarray:
+        """One modality's values from full IO codes (..., io_size), e.g. 'motor' for the controller."""
+        return self.soms[modality].decode(np.asarray(codes, dtype=np.float64)[..., self.groups[modality]], method)
+
+    def save(self, path: str | Path) -> None:
+        arrays = {'format_version': np.array(1)}
+        for m in MODALITIES:
+            arrays.update(self.soms[m].arrays(f'{m}/'))
+        save_npz(path, arrays)
+
+    @classmethod
+    def load(cls, path: str | Path) -> 'Codec':
+        arrays = load_npz(path)
+        soms = {m: SOM.from_arrays(arrays, f'{m}/', where=f'{path} ({m})') for m in MODALITIES}
+        for m in MODALITIES:
+            want = layout.MODALITIES[m].stop - layout.MODALITIES[m].start
+            if soms[m].dim != want:
+                raise SomFileError(f'{path}: the {m} SOM has {soms[m].dim} inputs, the 43-number layout gives {want}')
+        return cls(soms)

@@ -1,0 +1,59 @@
+"""som_decoder node: an MTRNN output distribution on /mtrnn/output -> /joint_trajectory targets.
+
+Decodes the motor group (torso and both arms, 35 joints) of each IO-layer
+distribution through the motor SOM, back to radians, and publishes it as a
+one-point JointTrajectory by joint name. The head is left to the tracker.
+"""
+import os
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Duration
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from std_msgs.msg import Float32MultiArray
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from . import layout
+from .codec import Codec
+
+
+class DecoderNode(Node):
+    def __init__(self):
+        super().__init__('som_decoder')
+        path = self.declare_parameter('codec_file', '').value
+        if not path:
+            raise ValueError('parameter codec_file is empty: give the codec.npz that `mtrnn-lang train` wrote')
+        self.codec = Codec.load(path)
+        lo, hi = layout.limits()
+        self.lo, self.hi = lo[layout.MODALITIES['motor']], hi[layout.MODALITIES['motor']]
+        self.pub = self.create_publisher(JointTrajectory, '/joint_trajectory', 10)
+        self.create_subscription(Float32MultiArray, '/mtrnn/output', self.on_output, 10)
+
+    def on_output(self, msg):
+        if len(msg.data) != self.codec.io_size:
+            self.get_logger().warning(f'/mtrnn/output has {len(msg.data)} values, the codec {self.codec.io_size}')
+            return
+        motor = self.codec.decode_modality(np.asarray(msg.data), 'motor')
+        radians = np.clip(motor, 0.0, 1.0) * (self.hi - self.lo) + self.lo
+        self.pub.publish(JointTrajectory(joint_names=list(layout.MOTOR), points=[JointTrajectoryPoint(
+            positions=radians.tolist(), time_from_start=Duration())]))
+
+
+def main(args=None):
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = DecoderNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,248 @@
+"""A 2-D Kohonen Self-Organizing Map with soft encoding and exact decoding (paper section on SOMs).
+
+Training is the mini-batch form of Kohonen's rule, w_j += lr * h(c, j) (x - w_j)
+(paper equation "som_update"), with the best matching unit c = argmin ||x - w_j||,
+a Gaussian neighbourhood h on the map grid whose width sigma decays
+exponentially, as does the learning rate lr; each batch applies the
+neighbourhood-weighted mean of its samples, so it is vectorised.
+
+``encode`` turns a value into a distribution over the units, softmax of
+-||x - w_j||^2 / T. The temperature T is ``temperature`` times the mean squared
+distance between neighbouring prototypes, so the code is sparse (a few units
+around the BMU) whatever the data's scale.
+
+``decode`` inverts it. Since log p_j = -||x - w_j||^2 / T - log Z, the log
+probabilities are linear in x: log p_j + ||w_j||^2 / T = (2/T) w_j . x + c.
+A least-squares fit over the units that carry the distribution (weighted by
+p_j, with a small ridge towards the probability-weighted prototype mean)
+recovers x; for a code that ``encode`` made it is exact up to rounding, so the
+codec does not bound the system's accuracy. ``decode(p, method='mean')`` gives
+the plain probability-weighted prototypes.
+
+Saved as .npz (no pickle) with a format version; loading checks it.
+"""
+from __future__ import annotations
+
+import math
+import zipfile
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+FORMAT_VERSION = 1
+
+
+class SomFileError(ValueError):
+    """A SOM file is missing, corrupt, of another format version, or of the wrong shape."""
+
+
+@dataclass
+class SomConfig:
+    """Map size and training schedule; the defaults suit a few thousand samples."""
+
+    rows: int = 8                  # map height (units)
+    cols: int = 8                  # map width (units)
+    epochs: int = 20               # passes over the data
+    batch: int = 512               # samples per update
+    lr_start: float = 0.6          # learning rate at the start ...
+    lr_end: float = 0.02           # ... and at the end (exponential decay)
+    sigma_start: float = 0.0       # neighbourhood width in units at the start (0: half the map)
+    sigma_end: float = 0.6         # ... and at the end
+    temperature: float = 1.0       # encode temperature, in mean squared neighbour distances
+    seed: int = 0                  # initial prototypes and batch order
+
+
+class SOM:
+    """Prototypes ``weights`` (units, dim) on a rows x cols grid."""
+
+    def __init__(self, config: SomConfig, weights: np.ndarray, temperature: float):
+        self.config = config
+        self.weights = np.asarray(weights, dtype=np.float64)
+        self.temperature = float(temperature)  # absolute T of encode
+        self.grid = np.stack(np.unravel_index(np.arange(config.rows * config.cols), (config.rows, config.cols)),
+                             axis=1).astype(np.float64)
+        self._sq = (self.weights ** 2).sum(axis=1)
+
+    @property
+    def units(self) -> int:
+        return self.weights.shape[0]
+
+    @property
+    def dim(self) -> int:
+        return self.weights.shape[1]
+
+    # -- training ----------------------------------------------------------------------------------
+    @classmethod
+    def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'SOM':
+        """Train a map on ``data`` (n, dim)."""
+        cfg = config or SomConfig()
+        x = np.asarray(data, dtype=np.float64)
+        if x.ndim != 2 or len(x) == 0:
+            raise ValueError(f'SOM data must be (n, dim) with n > 0, got shape {x.shape}')
+        rng = np.random.default_rng(cfg.seed)
+        units = cfg.rows * cfg.cols
+        weights = x[rng.choice(len(x), units, replace=len(x) < units)] + rng.normal(0, 1e-3, (units, x.shape[1]))
+        som = cls(cfg, weights, 1.0)
+        grid_d2 = ((som.grid[:, None, :] - som.grid[None, :, :]) ** 2).sum(-1)  # (units, units)
+        sigma0 = cfg.sigma_start or max(cfg.rows, cfg.cols) / 2
+        steps = cfg.epochs * math.ceil(len(x) / cfg.batch)
+        step = 0
+        w = som.weights
+        for _ in range(cfg.epochs):
+            order = rng.permutation(len(x))
+            for start in range(0, len(x), cfg.batch):
+                frac = step / max(steps - 1, 1)
+                sigma = sigma0 * (cfg.sigma_end / sigma0) ** frac
+                lr = cfg.lr_start * (cfg.lr_end / cfg.lr_start) ** frac
+                xb = x[order[start:start + cfg.batch]]
+                bmu = _bmu(xb, w, (w ** 2).sum(1))
+                h = np.exp(-grid_d2[bmu] / (2 * sigma ** 2))        # (batch, units)
+                mass = h.sum(axis=0)                               # (units,)
+                target = (h.T @ xb) / np.maximum(mass, 1e-12)[:, None]
+                w += lr * np.minimum(mass, 1.0)[:, None] * (target - w)
+                step += 1
+        som = cls(cfg, w, 1.0)
+        som.temperature = cfg.temperature * som.neighbour_distance2()
+        return som
+
+    def neighbour_distance2(self) -> float:
+        """Mean squared distance between prototypes of adjacent units."""
+        w = self.weights.reshape(self.config.rows, self.config.cols, -1)
+        d = []
+        if self.config.cols > 1:
+            d.append(((w[:, 1:] - w[:, :-1]) ** 2).sum(-1).ravel())
+        if self.config.rows > 1:
+            d.append(((w[1:] - w[:-1]) ** 2).sum(-1).ravel())
+        return float(np.concatenate(d).mean()) if d else 1.0
+
+    # -- codes -------------------------------------------------------------------------------------
+    def distances2(self, x: np.ndarray) -> np.ndarray:
+        """Squared distances (..., units) from values ``x`` (..., dim) to every prototype."""
+        x = np.asarray(x, dtype=np.float64)
+        d2 = (x ** 2).sum(-1, keepdims=True) - 2 * x @ self.weights.T + self._sq
+        return np.maximum(d2, 0.0)
+
+    def encode(self, x: np.ndarray) -> np.ndarray:
+        """Distribution over the units (..., units) for values ``x`` (..., dim)."""
+        logits = -self.distances2(x) / self.temperature
+        logits -= logits.max(-1, keepdims=True)
+        p = np.exp(logits)
+        return p / p.sum(-1, keepdims=True)
+
+    def decode(self, p: np.ndarray, method: str = 'loglinear', floor: float = 1e-12, ridge: float = 1e-10,
+               top: int = 96) -> np.ndarray:
+        """Values (..., dim) whose code is (closest to) the distribution ``p`` (..., units).
+
+        The log-linear fit uses the ``top`` most probable units above ``floor``
+        times the largest probability.
+        """
+        p = np.asarray(p, dtype=np.float64)
+        mean = (p / p.sum(-1, keepdims=True)) @ self.weights
+        if method == 'mean':
+            return mean
+        if method != 'loglinear':
+            raise ValueError(f"decode method must be 'loglinear' or 'mean', not {method!r}")
+        flat_p = p.reshape(-1, self.units)
+        flat_mean = mean.reshape(-1, self.dim)
+        out = np.empty_like(flat_mean)
+        T = self.temperature
+        k = min(top, self.units)
+        for i, (pi, mi) in enumerate(zip(flat_p, flat_mean)):
+            use = np.argpartition(pi, self.units - k)[self.units - k:] if k < self.units else np.arange(self.units)
+            use = use[pi[use] > floor * pi.max()]
+            if len(use) <= 1:
+                out[i] = mi
+                continue
+            W = self.weights[use]
+            y = np.log(pi[use]) + self._sq[use] / T
+            A = np.hstack([2 * W / T, np.ones((len(W), 1))])        # unknowns: x (dim), c
+            sw = np.sqrt(pi[use] / pi[use].max())[:, None]
+            # Ridge towards the weighted mean: well-posed where the active prototypes span few directions.
+            lam = ridge * (A[:, :-1] ** 2).sum() / self.dim
+            M = np.vstack([sw * A, np.hstack([math.sqrt(lam) * np.eye(self.dim), np.zeros((self.dim, 1))])])
+            b = np.concatenate([sw[:, 0] * y, math.sqrt(lam) * mi])
+            out[i] = np.linalg.lstsq(M, b, rcond=None)[0][:-1]
+        return out.reshape(mean.shape)
+
+    # -- metrics -----------------------------------------------------------------------------------
+    def quantisation_error(self, x: np.ndarray) -> float:
+        """Mean distance from each value to its best matching prototype."""
+        return float(np.sqrt(self.distances2(x).min(-1)).mean())
+
+    def topographic_error(self, x: np.ndarray) -> float:
+        """Fraction of values whose two best units are not neighbours on the grid."""
+        d2 = self.distances2(x).reshape(-1, self.units)
+        best2 = np.argsort(d2, axis=1)[:, :2]
+        gap = np.abs(self.grid[best2[:, 0]] - self.grid[best2[:, 1]]).max(axis=1)
+        return float((gap > 1).mean())
+
+    def decode_rms(self, x: np.ndarray, method: str = 'loglinear') -> float:
+        """RMS of decode(encode(x)) - x over all values and dimensions."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        return float(np.sqrt(((self.decode(self.encode(x), method) - x) ** 2).mean()))
+
+    # -- files -------------------------------------------------------------------------------------
+    def arrays(self, prefix: str = '') -> dict[str, np.ndarray]:
+        cfg = asdict(self.config)
+        return {f'{prefix}weights': self.weights, f'{prefix}temperature': np.array(self.temperature),
+                f'{prefix}config': np.array([cfg[f.name] for f in fields(SomConfig)], dtype=np.float64)}
+
+    @classmethod
+    def from_arrays(cls, arrays, prefix: str = '', where: str = '') -> 'SOM':
+        try:
+            weights = np.asarray(arrays[f'{prefix}weights'], dtype=np.float64)
+            temperature = float(arrays[f'{prefix}temperature'])
+            raw = np.asarray(arrays[f'{prefix}config'], dtype=np.float64)
+        except KeyError as exc:
+            raise SomFileError(f'{where}: missing {exc.args[0]!r}') from exc
+        names = [f.name for f in fields(SomConfig)]
+        if raw.shape != (len(names),):
+            raise SomFileError(f'{where}: config has {raw.shape} values, expected {len(names)}')
+        kinds = {f.name: f.type for f in fields(SomConfig)}
+        cfg = SomConfig(**{n: (int(v) if kinds[n] in (int, 'int') else float(v)) for n, v in zip(names, raw)})
+        if weights.ndim != 2 or weights.shape[0] != cfg.rows * cfg.cols:
+            raise SomFileError(f'{where}: weights {weights.shape} do not fit a {cfg.rows}x{cfg.cols} map')
+        if not np.isfinite(weights).all() or not temperature > 0:
+            raise SomFileError(f'{where}: weights or temperature are not finite and positive')
+        return cls(cfg, weights, temperature)
+
+    def save(self, path: str | Path) -> None:
+        save_npz(path, {'format_version': np.array(FORMAT_VERSION), **self.arrays()})
+
+    @classmethod
+    def load(cls, path: str | Path) -> 'SOM':
+        return cls.from_arrays(load_npz(path), where=str(path))
+
+
+def _bmu(x: np.ndarray, w: np.ndarray, w_sq: np.ndarray) -> np.ndarray:
+    return np.argmin(w_sq[None, :] - 2 * x @ w.T, axis=1)
+
+
+def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` to ``path`` atomically (.npz, no pickle)."""
+    import os
+    import tempfile
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp.npz')
+    os.close(fd)
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def load_npz(path: str | Path) -> dict[str, np.ndarray]:
+    """Read an .npz written by save_npz, checking the format version; SomFileError otherwise."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except FileNotFoundError as exc:
+        raise SomFileError(f'{path}: no such file') from exc
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise SomFileError(f'{path}: not a readable .npz file ({exc})') from exc
+    version = arrays.get('format_version')
+    if version is None or int(version) != FORMAT_VERSION:
+        raise SomFileError(f'{path}: format version {None if version is None else int(version)}, '
+                           f'this code reads {FORMAT_VERSION}; retrain with `mtrnn-lang train`')
+    return arrays

@@ -1,0 +1,99 @@
+"""SOM library: topology, codes, exact decoding, determinism and files."""
+import numpy as np
+import pytest
+
+from som_codec.codec import Codec, CodecConfig
+from som_codec.som import SOM, SomConfig, SomFileError, save_npz
+
+
+@pytest.fixture(scope='module')
+def square():
+    return np.random.default_rng(1).uniform(0, 1, (3000, 2))
+
+
+@pytest.fixture(scope='module')
+def som(square):
+    return SOM.fit(square, SomConfig(rows=10, cols=10, epochs=15))
+
+
+def test_topology_is_preserved_on_a_toy_grid(som, square):
+    assert som.topographic_error(square) < 0.05
+    # Neighbouring units hold neighbouring prototypes: adjacent ~ 1/9 apart, far units far apart.
+    w = som.weights.reshape(10, 10, 2)
+    adjacent = np.linalg.norm(w[:, 1:] - w[:, :-1], axis=-1).mean()
+    assert 0.05 < adjacent < 0.2
+    corners = np.linalg.norm(w[0, 0] - w[-1, -1])
+    assert corners > 0.9
+    assert som.quantisation_error(square) < 0.06
+
+
+def test_encode_gives_a_sparse_distribution(som, square):
+    p = som.encode(square[:50])
+    assert p.shape == (50, 100)
+    np.testing.assert_allclose(p.sum(-1), 1.0, atol=1e-12)
+    assert (p >= 0).all()
+    top10 = np.sort(p, axis=-1)[:, -10:].sum(-1)
+    assert top10.min() > 0.9  # a few units around the best match carry the code
+
+
+def test_decode_inverts_encode(som, square):
+    x = np.random.default_rng(5).uniform(0.05, 0.95, (200, 2))
+    assert som.decode_rms(x) < 1e-4                      # log-linear decode: exact up to rounding
+    assert som.decode_rms(x, method='mean') < 0.05       # probability-weighted prototypes: coarser
+    with pytest.raises(ValueError, match='decode method'):
+        som.decode(som.encode(x[:1]), method='mode')
+
+
+def test_the_same_seed_gives_the_same_map(square):
+    a = SOM.fit(square, SomConfig(rows=6, cols=6, epochs=3, seed=4))
+    b = SOM.fit(square, SomConfig(rows=6, cols=6, epochs=3, seed=4))
+    c = SOM.fit(square, SomConfig(rows=6, cols=6, epochs=3, seed=5))
+    np.testing.assert_array_equal(a.weights, b.weights)
+    assert not np.array_equal(a.weights, c.weights)
+
+
+def test_save_load_round_trip_is_exact(som, tmp_path):
+    path = tmp_path / 'som.npz'
+    som.save(path)
+    back = SOM.load(path)
+    np.testing.assert_array_equal(back.weights, som.weights)
+    assert back.temperature == som.temperature and back.config == som.config
+    x = np.array([[0.3, 0.7]])
+    np.testing.assert_array_equal(back.encode(x), som.encode(x))
+
+
+def test_bad_files_fail_clearly(som, tmp_path):
+    with pytest.raises(SomFileError, match='no such file'):
+        SOM.load(tmp_path / 'absent.npz')
+    junk = tmp_path / 'junk.npz'
+    junk.write_bytes(b'\x00not a zip' * 10)
+    with pytest.raises(SomFileError, match='not a readable'):
+        SOM.load(junk)
+    old = tmp_path / 'old.npz'
+    save_npz(old, {'format_version': np.array(0), **som.arrays()})
+    with pytest.raises(SomFileError, match='format version 0'):
+        SOM.load(old)
+    wrong = tmp_path / 'wrong.npz'
+    arrays = som.arrays()
+    arrays['weights'] = arrays['weights'][:50]
+    save_npz(wrong, {'format_version': np.array(1), **arrays})
+    with pytest.raises(SomFileError, match='do not fit a 10x10 map'):
+        SOM.load(wrong)
+
+
+def test_codec_groups_and_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    steps = rng.uniform(0.2, 0.8, (6, 20, 43))
+    steps[:, :, :2] = rng.choice([0.1, 0.5, 0.8], (6, 1, 2))
+    cfg = CodecConfig()
+    for m in ('language', 'vision', 'motor'):
+        getattr(cfg, m).epochs = 2
+    codec = Codec.fit(steps, cfg, log=None)
+    assert codec.io_size == 64 + 64 + 576 == 704  # the paper's IO layer size
+    code = codec.encode(steps[0])
+    for group in codec.groups.values():
+        np.testing.assert_allclose(code[:, group].sum(-1), 1.0, atol=1e-9)
+    np.testing.assert_allclose(codec.decode(code), steps[0], atol=5e-3)
+    codec.save(tmp_path / 'codec.npz')
+    back = Codec.load(tmp_path / 'codec.npz')
+    np.testing.assert_array_equal(back.encode(steps[0]), code)
