@@ -2,7 +2,7 @@
 
 One sequence is 100 steps of the 43-number layout (som_codec.layout): verb and
 noun values of the chosen dictionary, then the 41 joints normalised by their
-limits. Sequences are selected by verb, noun and location, and split by the
+limits (and clipped to them: contact can push a finger slightly past its stop). Sequences are selected by verb, noun and location, and split by the
 held-out sets. A corrupt or truncated bag is named on stderr and skipped, never
 silently used.
 """
@@ -108,7 +108,8 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
                 print(f'skipping {path}: {exc}', file=sys.stderr)
             continue
         language = np.tile([d.verbs[row['verb']], d.nouns[row['noun']]], (STEPS, 1))
-        steps.append(normalise(np.concatenate([language, joints], axis=1)))
+        # Contact can push a finger a little past its stop; the data stay within the limits.
+        steps.append(np.clip(normalise(np.concatenate([language, joints], axis=1)), 0.0, 1.0))
         keep.append(row)
     arr = np.asarray(steps, dtype=np.float32).reshape(-1, STEPS, 43)
     verbs_sorted = sorted(d.verbs, key=d.verbs.get)
