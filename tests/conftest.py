@@ -4,7 +4,6 @@ import subprocess
 import sys
 
 import pytest
-
 from mtrnn_lang.ros import localhost_only, private_domain_id
 
 

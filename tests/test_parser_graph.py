@@ -1,11 +1,10 @@
 """The command parser in its own process, this test as a client over real DDS."""
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from std_msgs.msg import Float32MultiArray, String
-
 from mtrnn_lang.launch import DEFAULT_PARAMS, Graph
 from mtrnn_lang.ros import spin_until
 from mtrnn_lang.status import TOPIC, status_values
+from std_msgs.msg import Float32MultiArray, String
 
 pytestmark = pytest.mark.graph
 

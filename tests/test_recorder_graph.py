@@ -2,7 +2,6 @@
 import time
 
 import pytest
-
 from mtrnn_lang.bags import bag_metadata, read_bag
 from mtrnn_lang.launch import Graph
 

@@ -7,7 +7,6 @@ import sys
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-
 from mtrnn_lang import dictionary
 from mtrnn_lang.bags import BagWriter, read_bag
 from mtrnn_lang.dataset import load

@@ -9,13 +9,10 @@ parameters), ~/pause (SetBool) and ~/step (one control tick while paused).
 """
 from __future__ import annotations
 
-
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
@@ -25,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import objects
 from .joints import MOTOR_JOINTS
+from .node_main import spin
 from .simulator import ICubSim, SimConfig
 from .tracker import ObjectTracker
 
@@ -201,19 +199,7 @@ _INDEX = {n: i for i, n in enumerate(MOTOR_JOINTS)}
 
 
 def main(args=None):
-    import os
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = BridgeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin(BridgeNode, args)
 
 
 if __name__ == '__main__':

@@ -159,7 +159,6 @@ class Demonstrator:
         top = table + spec.height
         low = table + PALM_DEPTH + 0.008               # palm-down hand just clear of the table
         r = spec.width / 2
-        inward = 1.0 if side == 'r' else -1.0          # towards the robot's midline
         amp = rng.uniform(0.9, 1.1)
         slow = rng.uniform(0.9, 1.1)
         open_, flat = HAND['open'], HAND['flat']

@@ -30,7 +30,8 @@ import pybullet as pb
 from pybullet_utils import bullet_client
 
 from . import objects as obj
-from .joints import MOTOR_JOINTS, TORSO as TORSO_JOINTS
+from .joints import MOTOR_JOINTS
+from .joints import TORSO as TORSO_JOINTS
 from .model import seated_urdf
 from .motors import motor_map
 

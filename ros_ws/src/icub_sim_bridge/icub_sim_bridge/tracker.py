@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import objects as obj
-from .simulator import ICubSim, _MOTOR_INDEX
+from .simulator import _MOTOR_INDEX, ICubSim
 
 EYE = 'l_eye'
 INTEROCULAR = 0.068   # m, iCub eye baseline

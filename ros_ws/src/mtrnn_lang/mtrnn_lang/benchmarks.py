@@ -100,7 +100,6 @@ def bench_dataset() -> Path:
 def som_figures() -> list[Figure]:
     """som.train_seconds, som.motor_decode_rms (held-out demonstrations, set 1), som.step_ms."""
     import numpy as np
-
     from som_codec.codec import Codec
     from som_codec.layout import MODALITIES
 

@@ -1,14 +1,13 @@
 """command_parser node: /command (String) -> /semantic_command [verb, noun] + /command_status."""
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from diagnostic_msgs.msg import DiagnosticStatus
+from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray, MultiArrayDimension, String
 
 from . import dictionary
 from .command_parser import CommandParser
-from .ros import localhost_only
-from .status import TOPIC as STATUS_TOPIC, make_status
+from .status import TOPIC as STATUS_TOPIC
+from .status import make_status
 
 
 class CommandParserNode(Node):
@@ -45,18 +44,7 @@ _LAYOUT.dim = [MultiArrayDimension(label='verb_noun', size=2, stride=2)]
 
 
 def main(args=None):
-    localhost_only()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = CommandParserNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin(CommandParserNode, args)
 
 
 if __name__ == '__main__':

@@ -12,19 +12,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
-from rclpy.executors import ExternalShutdownException
+from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.objects import NAMES
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float32MultiArray, String
 
-from icub_sim_bridge.objects import NAMES
-
 from .bags import BagWriter
-from .ros import localhost_only
 
 TOPICS = {
     '/command': String, '/semantic_command': Float32MultiArray, '/command_status': DiagnosticStatus,
@@ -62,24 +59,13 @@ class RecorderNode(Node):
             raise SystemExit(0)
 
     def finish(self) -> None:
+        """Close the bag: it appears complete under out/name."""
         path = self.writer.close()
         self.get_logger().info(f'wrote {self.count} messages to {path}')
 
 
 def main(args=None):
-    localhost_only()
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = RecorderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException, SystemExit):
-        pass
-    finally:
-        if node is not None:
-            node.finish()
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin(RecorderNode, args, finish=RecorderNode.finish)
 
 
 if __name__ == '__main__':

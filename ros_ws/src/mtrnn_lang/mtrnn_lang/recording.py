@@ -105,11 +105,10 @@ class Recorder:
         from builtin_interfaces.msg import Time
         from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
         from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
+        from icub_sim_bridge.joints import MOTOR_JOINTS
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Bool, Float32MultiArray, Header, String
-
-        from icub_sim_bridge.joints import MOTOR_JOINTS
 
         sim, teacher = self.sim, self.teacher
         verb_value, noun_value = self.dictionary.verbs[job.verb], self.dictionary.nouns[job.noun]

@@ -1,20 +1,11 @@
 """Small rclpy helpers shared by nodes, CLI verbs, benchmarks and tests."""
 from __future__ import annotations
 
-import os
 import random
 import time
 from typing import Callable
 
-
-def localhost_only(env: dict | None = None) -> dict:
-    """Keep DDS discovery on loopback unless the user chose otherwise.
-
-    Call before ``rclpy.init``; returns the (possibly given) environment mapping.
-    """
-    env = os.environ if env is None else env
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    return env
+from icub_sim_bridge.node_main import localhost_only  # noqa: F401 - one place, re-exported
 
 
 def private_domain_id() -> int:

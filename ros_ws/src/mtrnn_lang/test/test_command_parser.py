@@ -1,8 +1,8 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
-
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mtrnn_lang import dictionary
 from mtrnn_lang.command_parser import MAX_LENGTH, CommandParser
 

@@ -1,7 +1,6 @@
 import textwrap
 
 import pytest
-
 from mtrnn_lang import dictionary
 from mtrnn_lang.dictionary import DictionaryError
 

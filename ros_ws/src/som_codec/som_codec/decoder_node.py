@@ -4,12 +4,10 @@ Decodes the motor group (torso and both arms, 35 joints) of each IO-layer
 distribution through the motor SOM, back to radians, and publishes it as a
 one-point JointTrajectory by joint name. The head is left to the tracker.
 """
-import os
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Duration
-from rclpy.executors import ExternalShutdownException
+from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -41,18 +39,7 @@ class DecoderNode(Node):
 
 
 def main(args=None):
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = DecoderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin(DecoderNode, args)
 
 
 if __name__ == '__main__':

@@ -4,16 +4,13 @@ Each joint state, with the latest accepted semantic command, becomes one
 43-number step, normalised and encoded by the three SOMs; the code is
 published as a Float32MultiArray of the codec's IO size (704 by default).
 """
-import os
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
+from icub_sim_bridge.joints import MOTOR_JOINTS
+from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
-
-from icub_sim_bridge.joints import MOTOR_JOINTS
 
 from . import layout
 from .codec import Codec
@@ -49,18 +46,7 @@ class EncoderNode(Node):
 
 
 def main(args=None):
-    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = EncoderNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin(EncoderNode, args)
 
 
 if __name__ == '__main__':

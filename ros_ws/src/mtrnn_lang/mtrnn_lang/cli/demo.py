@@ -19,11 +19,11 @@ def add_arguments(parser):
 def run(args) -> int:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticStatus
+    from std_msgs.msg import String
 
     from ..launch import DEFAULT_PARAMS, Graph, graph_nodes
     from ..ros import private_domain_id, spin_until
     from ..status import TOPIC, status_values
-    from std_msgs.msg import String
 
     os.environ.setdefault('ROS_DOMAIN_ID', str(private_domain_id()))
     names = graph_nodes(DEFAULT_PARAMS)

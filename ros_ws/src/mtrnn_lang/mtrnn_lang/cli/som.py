@@ -21,7 +21,6 @@ def add_arguments(parser):
 
 def run(args) -> int:
     import numpy as np
-
     from som_codec.codec import Codec
     from som_codec.layout import MODALITIES
 
