@@ -36,6 +36,8 @@ setup(
             'record = mtrnn_lang.cli.record',
             'dataset = mtrnn_lang.cli.dataset',
             'som = mtrnn_lang.cli.som',
+            'train = mtrnn_lang.cli.train',
+            'evaluate = mtrnn_lang.cli.evaluate',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [

@@ -36,3 +36,42 @@ def held_out(name: str, dictionary: Dictionary) -> set[tuple[str, str]]:
     if name not in SETS_9X9:
         raise ValueError(f'no held-out set {name!r}; sets are {", ".join(SETS_9X9)}')
     return {(dictionary.verb_word(v), dictionary.noun_word(n)) for v, n in SETS_9X9[name]}
+
+
+def from_file(path, dictionary: Dictionary) -> set[tuple[str, str]]:
+    """Pairs from a user's YAML or JSON list of [verb, noun], each given by word or by value."""
+    from pathlib import Path
+
+    import yaml
+    doc = yaml.safe_load(Path(path).read_text())  # YAML is a superset of JSON
+    if not isinstance(doc, list):
+        raise ValueError(f'{path}: expected a list of [verb, noun] pairs')
+    pairs = set()
+    for item in doc:
+        if not isinstance(item, (list, tuple)) or len(item) != 2:
+            raise ValueError(f'{path}: {item!r} is not a [verb, noun] pair')
+        verb, noun = (_word(x, table, kind, path) for x, table, kind in
+                      ((item[0], dictionary.verbs, 'verb'), (item[1], dictionary.nouns, 'noun')))
+        pairs.add((verb, noun))
+    return pairs
+
+
+def resolve(spec: str, dictionary: Dictionary) -> set[tuple[str, str]]:
+    """'none', 'set1'..'set3', or a file path."""
+    import os
+    if spec == 'none' or spec in SETS_9X9 or spec in SETS_3X3:
+        return held_out(spec, dictionary)
+    if os.path.exists(spec):
+        return from_file(spec, dictionary)
+    raise ValueError(f'--holdout {spec!r}: not none, set1, set2, set3 or an existing YAML/JSON file')
+
+
+def _word(x, table: dict, kind: str, path) -> str:
+    if isinstance(x, str):
+        if x not in table:
+            raise ValueError(f'{path}: unknown {kind} {x!r}; {kind}s are {", ".join(table)}')
+        return x
+    for word, value in table.items():
+        if abs(value - float(x)) < 1e-6:
+            return word
+    raise ValueError(f'{path}: no {kind} has value {x!r}')

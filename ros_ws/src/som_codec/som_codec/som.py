@@ -163,6 +163,9 @@ class SOM:
             M = np.vstack([sw * A, np.hstack([math.sqrt(lam) * np.eye(self.dim), np.zeros((self.dim, 1))])])
             b = np.concatenate([sw[:, 0] * y, math.sqrt(lam) * mi])
             out[i] = np.linalg.lstsq(M, b, rcond=None)[0][:-1]
+        # A distribution no value would encode to (an untrained network's output) can put the
+        # fit far outside the map: keep it within the prototypes' range.
+        np.clip(out, self.weights.min(0), self.weights.max(0), out=out)
         return out.reshape(mean.shape)
 
     # -- metrics -----------------------------------------------------------------------------------

@@ -1,0 +1,81 @@
+"""Closed-loop RMS of a trained run on held-out and trained combinations (paper table "RMS Error ...").
+
+Each sequence is generated from its first step only (command, head, torso and
+arm posture) for 100 steps, decoded through the SOMs and compared with the
+demonstration, in normalised units over the 41 joints: all steps and per 20
+steps. Saves plots of generated against demonstrated trajectories in RUN/eval.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+PAPER = {'set1': (0.0052, (0.0064, 0.0042, 0.0033, 0.0031, 0.0024)),
+         'set2': (0.0069, (0.0082, 0.0075, 0.0069, 0.0062, 0.0052)),
+         'set3': (0.0169, (0.0240, 0.0194, 0.0150, 0.0121, 0.0101))}
+
+
+def add_arguments(parser):
+    parser.add_argument('--run', type=Path, required=True, help='a `mtrnn-lang train --out` folder')
+    parser.add_argument('--data', type=Path, required=True, help='the recorded demonstrations')
+
+
+def run(args) -> int:
+    import numpy as np
+
+    from .. import dictionary, holdout
+    from ..dataset import load
+    from ..training import CHECKPOINT, closed_loop_rms, codec_from_arrays, load_checkpoint
+
+    info = json.loads((args.run / 'run.json').read_text())
+    state = load_checkpoint(args.run / CHECKPOINT)
+    model, codec = state['model_obj'], codec_from_arrays(state['codec_arrays'])
+    d = dictionary.load(info['dataset'])
+    ds = load(args.data, d)
+    tr, te = ds.split(holdout.resolve(info['holdout'], d))
+    print(f'run {args.run}: epoch {state["epoch"]}, held out {info["holdout"]} ({len(te)} sequences)')
+    results = {}
+    for name, part in (('held-out', te), ('trained', tr)):
+        if not len(part):
+            continue
+        rms = closed_loop_rms(model, codec, part.steps.astype(np.float64))
+        ranges = [float(rms[i:i + 20].mean()) for i in range(0, 100, 20)]
+        results[name] = {'all': float(rms.mean()), 'ranges': ranges}
+        print(f'{name:9s} closed-loop RMS {rms.mean():.4f}   steps 1-20 .. 81-100: '
+              + ' '.join(f'{r:.4f}' for r in ranges))
+    if info['holdout'] in PAPER and 'held-out' in results:
+        total, ranges = PAPER[info['holdout']]
+        print(f'paper     {info["holdout"]} RMS {total:.4f}   steps 1-20 .. 81-100: '
+              + ' '.join(f'{r:.4f}' for r in ranges))
+    out = args.run / 'eval'
+    out.mkdir(exist_ok=True)
+    (out / 'rms.json').write_text(json.dumps(results, indent=2))
+    plot_sequences(model, codec, te if len(te) else tr, out / 'trajectories.png')
+    print(f'plots and numbers in {out}')
+    return 0
+
+
+def plot_sequences(model, codec, part, path, count: int = 3) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    import numpy as np
+    import torch
+
+    from som_codec.layout import STEP
+    steps = part.steps[:count].astype(np.float64)
+    gen = model.generate(torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32)), steps.shape[1]).numpy()
+    decoded = codec.decode(gen.astype(np.float64))
+    fig, axes = plt.subplots(1, len(steps), figsize=(5 * len(steps), 3.2), squeeze=False)
+    for k, ax in enumerate(axes[0]):
+        moving = np.argsort(-steps[k].std(0))[:6]
+        for j in moving:
+            line, = ax.plot(steps[k][:, j], lw=1.2, label=STEP[j])
+            ax.plot(decoded[k][:, j], '--', lw=1.0, color=line.get_color())
+        ax.set_title(f'{part.verbs[k]} {part.nouns[k]} @ {part.locations[k]} (solid: demo, dashed: MTRNN)',
+                     fontsize=8)
+        ax.set_xlabel('step')
+    axes[0][0].legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)

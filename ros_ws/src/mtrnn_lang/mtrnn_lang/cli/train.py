@@ -1,0 +1,88 @@
+"""Train the SOM codecs and the MTRNN from recorded demonstrations.
+
+Trains (or reuses RUN/codec.npz) the three SOMs on the training combinations,
+then the MTRNN with a progress bar, RUN/train_log.csv and atomic checkpoints
+(RUN/checkpoint.pt: config, SOMs, weights, optimiser state, epoch). --resume
+continues exactly where the checkpoint stopped. --holdout keeps verb-noun
+combinations out: a paper set, or a YAML/JSON file of [verb, noun] pairs given
+by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field.
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+def add_arguments(parser):
+    parser.add_argument('--data', type=Path, required=True, help='a `mtrnn-lang record` folder')
+    parser.add_argument('--out', type=Path, required=True, help='run folder (checkpoint, logs, codec)')
+    parser.add_argument('--dataset', default='9x9', choices=['9x9', '3x3'], help='which dictionary (9x9)')
+    parser.add_argument('--holdout', default='none', help='none, set1, set2, set3 or FILE (default: none)')
+    parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields')
+    parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
+    parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
+    parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
+
+
+def run(args) -> int:
+    import dataclasses
+
+    import numpy as np
+    import torch
+    import yaml
+
+    from som_codec.codec import Codec
+
+    from .. import dictionary, holdout
+    from ..dataset import load
+    from ..mtrnn import MTRNN, MTRNNConfig
+    from ..training import TrainConfig, train
+
+    d = dictionary.load(args.dataset)
+    pairs = holdout.resolve(args.holdout, d)
+    ds = load(args.data, d)
+    tr, te = ds.split(pairs)
+    if not len(tr):
+        print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
+        return 2
+    overrides = yaml.safe_load(args.config.read_text()) if args.config else {}
+    mfields = {f.name for f in dataclasses.fields(MTRNNConfig)}
+    tfields = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = set(overrides) - mfields - tfields
+    if unknown:
+        print(f'error: {args.config}: unknown fields {sorted(unknown)}; known: {sorted(mfields | tfields)}')
+        return 2
+    tcfg = TrainConfig(**{k: v for k, v in overrides.items() if k in tfields})
+    if args.epochs:
+        tcfg.epochs = args.epochs
+    if args.optimizer:
+        tcfg.optimizer = args.optimizer
+    args.out.mkdir(parents=True, exist_ok=True)
+    codec_path = args.out / 'codec.npz'
+    if codec_path.exists():
+        codec = Codec.load(codec_path)
+        print(f'reusing SOMs from {codec_path}')
+    else:
+        print(f'training SOMs on {len(tr)} sequences ...')
+        codec = Codec.fit(tr.steps)
+        codec.save(codec_path)
+    mkw = {k: v for k, v in overrides.items() if k in mfields}
+    mkw['io_groups'] = tuple(codec.soms[m].units for m in codec.soms)
+    if mkw.get('per_sequence_init'):
+        mkw['per_sequence_init'] = len(tr)
+    mcfg = MTRNNConfig(**mkw)
+    (args.out / 'run.json').write_text(json.dumps({
+        'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
+        'held_out_pairs': sorted(pairs), 'mtrnn': mcfg.as_dict(), 'train': tcfg.__dict__}, indent=2))
+    targets = torch.from_numpy(codec.encode(tr.steps).astype(np.float32))
+    print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
+          f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out; optimiser {tcfg.optimizer}')
+    arrays = {}
+    for m, s in codec.soms.items():
+        arrays.update(s.arrays(f'{m}/'))
+    history = train(MTRNN(mcfg), targets, args.out, tcfg, arrays,
+                    meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
+    if history:
+        print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}; '
+              f'checkpoint {args.out / "checkpoint.pt"}')
+    return 0

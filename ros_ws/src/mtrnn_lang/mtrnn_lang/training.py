@@ -1,0 +1,153 @@
+"""Training the MTRNN on SOM-coded demonstrations: a few small functions and one loop.
+
+A checkpoint holds everything to rebuild and resume: the MTRNN config, the SOM
+codec, the weights, the optimiser state, the epoch and the loss history. It is
+written atomically (temporary file, then rename); a NaN or inf loss stops
+training and leaves the last good checkpoint in place.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .mtrnn import MTRNN, MTRNNConfig
+
+CHECKPOINT = 'checkpoint.pt'
+
+
+@dataclass
+class TrainConfig:
+    """Optimisation settings."""
+
+    epochs: int = 2000            # at most
+    optimizer: str = 'adam'       # 'adam' or 'paper' (gradient descent, eta = beta = 0.7, momentum 0.9)
+    lr: float = 3e-3              # Adam's learning rate
+    paper_lr: float = 0.7         # the paper's eta and beta, applied to the loss per step
+    momentum: float = 0.9
+    batch: int = 0                # sequences per update; 0 = all (full batch, the paper's BPTT)
+    paper_stop: bool = False      # stop when the loss falls by less than 1e-6 over 100 epochs
+    checkpoint_every: int = 25    # epochs
+    seed: int = 0
+
+
+def make_optimizer(model: MTRNN, cfg: TrainConfig, steps_per_sequence: int) -> torch.optim.Optimizer:
+    if cfg.optimizer == 'adam':
+        return torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    if cfg.optimizer == 'paper':
+        # The paper's update sums the gradient over time; the loss here is summed too, so its
+        # learning rate per step of the sequence is eta / T.
+        return torch.optim.SGD(model.parameters(), lr=cfg.paper_lr / steps_per_sequence, momentum=cfg.momentum)
+    raise ValueError(f"optimizer must be 'adam' or 'paper', not {cfg.optimizer!r}")
+
+
+def save_checkpoint(path: Path, model: MTRNN, optimizer, epoch: int, history: list, codec_arrays: dict,
+                    train_cfg: TrainConfig, meta: dict) -> None:
+    state = {'config': model.config.as_dict(), 'model': model.state_dict(), 'optimizer': optimizer.state_dict(),
+             'epoch': epoch, 'history': history, 'train_config': train_cfg.__dict__,
+             'codec': {k: torch.from_numpy(np.asarray(v)) for k, v in codec_arrays.items()}, 'meta': meta}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
+    os.close(fd)
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path) -> dict:
+    if not path.exists():
+        raise FileNotFoundError(f'{path}: no checkpoint; train one with `mtrnn-lang train`')
+    state = torch.load(path, map_location='cpu', weights_only=True)
+    cfg = dict(state['config'])
+    cfg['io_groups'] = tuple(cfg['io_groups'])
+    model = MTRNN(MTRNNConfig(**cfg))
+    model.load_state_dict(state['model'])
+    state['model_obj'] = model
+    state['codec_arrays'] = {k: v.numpy() for k, v in state['codec'].items()}
+    return state
+
+
+def codec_from_arrays(arrays: dict):
+    from som_codec.codec import MODALITIES, Codec
+    from som_codec.som import SOM
+    return Codec({m: SOM.from_arrays(arrays, f'{m}/', where='checkpoint') for m in MODALITIES})
+
+
+def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, codec_arrays: dict,
+          meta: dict | None = None, resume: bool = False, progress: bool = True, log=print) -> list[dict]:
+    """Train ``model`` on coded sequences ``targets`` (N, T, io); checkpoints and logs under ``out``."""
+    from tqdm import tqdm
+
+    out.mkdir(parents=True, exist_ok=True)
+    torch.manual_seed(cfg.seed)
+    optimizer = make_optimizer(model, cfg, targets.shape[1] - 1)
+    history: list[dict] = []
+    start_epoch = 0
+    ckpt = out / CHECKPOINT
+    if resume and ckpt.exists():
+        state = torch.load(ckpt, map_location='cpu', weights_only=True)
+        model.load_state_dict(state['model'])
+        optimizer.load_state_dict(state['optimizer'])
+        start_epoch, history = state['epoch'], list(state['history'])
+        log(f'resuming from epoch {start_epoch} (loss {history[-1]["loss"]:.5f})' if history else 'resuming')
+    csv_path = out / 'train_log.csv'
+    new_csv = not csv_path.exists() or not resume
+    with open(csv_path, 'w' if new_csv else 'a', newline='') as f:
+        writer = csv.writer(f)
+        if new_csv:
+            writer.writerow(['epoch', 'loss', 'loss_per_step', 'seconds'])
+        bar = tqdm(range(start_epoch, cfg.epochs), initial=start_epoch, total=cfg.epochs, unit='epoch',
+                   disable=not progress, dynamic_ncols=True)
+        t0 = time.perf_counter()
+        for epoch in bar:
+            loss = train_epoch(model, optimizer, targets, cfg, epoch)
+            if not math.isfinite(loss):
+                log(f'loss became {loss} at epoch {epoch + 1}; stopped, the last good checkpoint is {ckpt}')
+                break
+            per_step = loss / (targets.shape[1] - 1)
+            history.append({'epoch': epoch + 1, 'loss': loss})
+            writer.writerow([epoch + 1, f'{loss:.6f}', f'{per_step:.6f}', f'{time.perf_counter() - t0:.2f}'])
+            bar.set_postfix(loss=f'{loss:.4f}', per_step=f'{per_step:.5f}')
+            last = epoch + 1 == cfg.epochs
+            stop = cfg.paper_stop and len(history) > 100 and history[-101]['loss'] - loss < 1e-6
+            if (epoch + 1) % cfg.checkpoint_every == 0 or last or stop:
+                save_checkpoint(ckpt, model, optimizer, epoch + 1, history, codec_arrays, cfg, meta or {})
+                f.flush()
+            if stop:
+                log(f'paper stopping rule: the loss fell by less than 1e-6 over 100 epochs (epoch {epoch + 1})')
+                break
+    return history
+
+
+def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig, epoch: int) -> float:
+    """One pass over the sequences; returns the mean loss."""
+    n = targets.shape[0]
+    batch = cfg.batch or n
+    order = torch.randperm(n, generator=torch.Generator().manual_seed(cfg.seed * 100003 + epoch)) \
+        if batch < n else torch.arange(n)
+    total = 0.0
+    for start in range(0, n, batch):
+        idx = order[start:start + batch]
+        optimizer.zero_grad(set_to_none=True)
+        _, loss = model(targets[idx], sequence_ids=idx)
+        loss.backward()
+        optimizer.step()
+        total += loss.item() * len(idx)
+    return total / n
+
+
+def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray) -> np.ndarray:
+    """Per-step RMS (T,) of closed-loop generation from step 0 against ``steps`` (N, T, 43), joints only.
+
+    Normalised units, over the 41 joint dimensions (vision and motor), decoded through the SOMs.
+    """
+    codes = torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32))
+    gen = model.generate(codes, steps.shape[1]).numpy().astype(np.float64)
+    decoded = codec.decode(gen.reshape(-1, gen.shape[-1])).reshape(steps.shape)
+    err = (decoded[..., 2:] - steps[..., 2:]) ** 2
+    return np.sqrt(err.mean(axis=(0, 2)))

@@ -1,0 +1,115 @@
+"""The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
+import numpy as np
+import pytest
+import torch
+
+from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
+from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, train
+
+TINY = MTRNNConfig(io_groups=(3, 4), n_fast=5, n_slow=3, tau_io=2.0, tau_fast=3.0, tau_slow=7.0, init_range=0.3)
+
+
+def _targets(n=4, steps=6, cfg=TINY, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    parts = [torch.softmax(torch.randn(n, steps, k, generator=g) * 2, -1) for k in cfg.io_groups]
+    return torch.cat(parts, -1)
+
+
+def test_gradient_matches_finite_differences():
+    model = MTRNN(TINY).double()
+    targets = _targets().double()
+
+    def loss_of(W, b, c0):
+        return torch.func.functional_call(model, {'W': W, 'b': b, 'c0': c0}, (targets,))[1]
+
+    params = (model.W.detach().clone().requires_grad_(), model.b.detach().clone().requires_grad_(),
+              model.c0.detach().clone().requires_grad_())
+    # The mask zeroes the IO<->Cs blocks, so their entries have zero gradient: gradcheck checks that too.
+    assert torch.autograd.gradcheck(loss_of, params, eps=1e-6, atol=1e-5)
+
+
+def test_no_weights_between_io_and_slow_context():
+    model = MTRNN(TINY)
+    io, f = TINY.n_io, TINY.n_fast
+    _, loss = model(_targets())
+    loss.backward()
+    assert (model.W.grad[:io, io + f:] == 0).all() and (model.W.grad[io + f:, :io] == 0).all()
+    assert (model.W.abs() <= TINY.init_range).all()
+
+
+def test_tau_one_everywhere_is_a_plain_rnn():
+    cfg = MTRNNConfig(io_groups=(3, 4), n_fast=5, n_slow=3, tau_io=1.0, tau_fast=1.0, tau_slow=1.0,
+                      init_range=0.3, feedback_rate=1.0)
+    model = MTRNN(cfg)
+    targets = _targets(cfg=cfg)
+    log_pred, _ = model(targets)  # r = 1: the input is the target (teacher forcing)
+    W, b = (model.W * model.mask).detach(), model.b.detach()
+    io = cfg.n_io
+    h = torch.sigmoid(model.c0[:1].detach().expand(targets.shape[0], -1))
+    for t in range(targets.shape[1] - 1):
+        u = torch.cat([targets[:, t], h], -1) @ W.T + b          # u(t+1) = W x(t) + b
+        h = torch.sigmoid(u[:, io:])
+        expected = torch.cat([torch.log_softmax(u[:, :3], -1), torch.log_softmax(u[:, 3:io], -1)], -1)
+        torch.testing.assert_close(log_pred[:, t], expected, rtol=1e-5, atol=1e-6)
+
+
+def _smooth(n=3, steps=12, cfg=TINY):
+    """Learnable sequences: a bump travelling through each group, at a speed set by the sequence."""
+    t = torch.arange(steps, dtype=torch.float32)[None, :, None]
+    speed = torch.arange(1, n + 1, dtype=torch.float32)[:, None, None] * 0.3
+    parts = [torch.softmax(3 * torch.cos(speed * t - torch.arange(k, dtype=torch.float32)), -1)
+             for k in cfg.io_groups]
+    return torch.cat(parts, -1)
+
+
+def test_loss_falls_on_a_tiny_set(tmp_path):
+    model = MTRNN(TINY)
+    targets = _smooth()
+    history = train(model, targets, tmp_path, TrainConfig(epochs=150, lr=0.03, checkpoint_every=50), {},
+                    progress=False, log=lambda *_: None)
+    assert history[-1]['loss'] < 0.5 * history[0]['loss'], (history[0], history[-1])
+    assert kl_divergence(targets, torch.log(targets)) < 1e-6  # KL of a distribution to itself
+
+
+def test_save_load_and_resume_are_exact(tmp_path):
+    targets = _targets(n=3, steps=8)
+    cfg = TrainConfig(epochs=20, lr=0.02, checkpoint_every=10)
+    straight = MTRNN(TINY)
+    h1 = train(straight, targets, tmp_path / 'a', cfg, {}, progress=False, log=lambda *_: None)
+    # Stop at 10, resume to 20: bit-for-bit the same weights and losses.
+    half = MTRNN(TINY)
+    train(half, targets, tmp_path / 'b', TrainConfig(epochs=10, lr=0.02, checkpoint_every=10), {},
+          progress=False, log=lambda *_: None)
+    resumed = MTRNN(TINY)
+    h2 = train(resumed, targets, tmp_path / 'b', cfg, {}, resume=True, progress=False, log=lambda *_: None)
+    assert [h['loss'] for h in h1] == [h['loss'] for h in h2]
+    torch.testing.assert_close(straight.W, resumed.W, rtol=0, atol=0)
+    state = load_checkpoint(tmp_path / 'b' / CHECKPOINT)
+    assert state['epoch'] == 20
+    torch.testing.assert_close(state['model_obj'].W, resumed.W, rtol=0, atol=0)
+    first = targets[:, 0]
+    torch.testing.assert_close(state['model_obj'].generate(first, 8), resumed.generate(first, 8), rtol=0, atol=0)
+
+
+def test_nan_stops_training_and_keeps_the_last_good_checkpoint(tmp_path):
+    model = MTRNN(TINY)
+    targets = _targets(n=3, steps=8)
+    train(model, targets, tmp_path, TrainConfig(epochs=5, checkpoint_every=5), {}, progress=False,
+          log=lambda *_: None)
+    good = load_checkpoint(tmp_path / CHECKPOINT)['model_obj'].W.clone()
+    with torch.no_grad():
+        model.W[0, 0] = float('nan')
+    messages = []
+    train(model, targets, tmp_path, TrainConfig(epochs=10, checkpoint_every=1), {}, resume=False,
+          progress=False, log=messages.append)
+    assert any('loss became nan' in m for m in messages)
+    torch.testing.assert_close(load_checkpoint(tmp_path / CHECKPOINT)['model_obj'].W, good, rtol=0, atol=0)
+
+
+def test_generation_needs_no_state_learned_for_the_combination():
+    cfg = MTRNNConfig(io_groups=(3, 4), n_fast=5, n_slow=3, per_sequence_init=4)
+    model = MTRNN(cfg)
+    first = _targets(n=2, cfg=cfg)[:, 0]
+    out = model.generate(first, 5)  # uses the shared (first) state, whatever the sequence
+    assert out.shape == (2, 5, 7)
+    np.testing.assert_allclose(out[:, :, :3].sum(-1).numpy(), 1.0, rtol=1e-5)
