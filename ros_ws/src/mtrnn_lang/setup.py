@@ -26,6 +26,7 @@ setup(
             'mtrnn-lang = mtrnn_lang.cli:main',
             'command_parser = mtrnn_lang.parser_node:main',
             'recorder = mtrnn_lang.recorder_node:main',
+            'mtrnn_controller = mtrnn_lang.controller_node:main',
         ],
         # One CLI verb per module (ros2cli style); other packages add their own.
         'mtrnn_lang.commands': [
@@ -43,12 +44,14 @@ setup(
         'mtrnn_lang.nodes': [
             'command_parser = mtrnn_lang.parser_node',
             'recorder = mtrnn_lang.recorder_node',
+            'mtrnn_controller = mtrnn_lang.controller_node',
         ],
         # Benchmark figures: a callable returning a list of bench.Figure.
         'mtrnn_lang.bench': [
             'parser = mtrnn_lang.benchmarks:parser_figures',
             'record = mtrnn_lang.benchmarks:record_figures',
             'som = mtrnn_lang.benchmarks:som_figures',
+            'mtrnn = mtrnn_lang.benchmarks:mtrnn_figures',
         ],
     },
 )

@@ -124,3 +124,65 @@ def som_figures() -> list[Figure]:
             Figure('som.motor_decode_rms', rms, 'normalised', '<= 0.005',
                    f'decode(encode(x)) on {len(test)} held-out (set 1) sequences, maps trained without them'),
             Figure('som.step_ms', step_ms, 'ms', '<= 1', 'encode + decode of one 43-number step, 704 units')]
+
+
+def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> list[Figure]:
+    """mtrnn.epoch_vs_matmul_floor and mtrnn.controller_step_ms, at the paper's network size.
+
+    One training epoch (forward and BPTT over ``sequences`` x ``steps``, full batch)
+    against this machine's fp32 matmul floor for the same FLOPs: the three
+    (batch x N) @ (N x N) products per step (forward, and the input and weight
+    gradients), timed back to back in the same run.
+    """
+    import numpy as np
+    import torch
+
+    from .mtrnn import MTRNN, MTRNNConfig
+    from .training import TrainConfig, make_optimizer, train_epoch
+
+    cfg = MTRNNConfig()
+    model = MTRNN(cfg)
+    gen = torch.Generator().manual_seed(0)
+    targets = torch.softmax(torch.randn(sequences, steps, cfg.n_io, generator=gen), -1)
+    tcfg = TrainConfig()
+    opt = make_optimizer(model, tcfg, steps - 1)
+    train_epoch(model, opt, targets[:8], tcfg, 0)  # warm-up
+    epoch = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0)) for _ in range(repeats))
+    n = cfg.size
+    a, w, g = torch.randn(sequences, n), torch.randn(n, n), torch.randn(sequences, n)
+
+    def floor_run():
+        for _ in range(steps - 1):
+            a @ w.T          # forward
+            g @ w            # gradient to the inputs
+            g.T @ a          # gradient to the weights
+    floor = min(_timed(floor_run) for _ in range(repeats))
+    # Controller: one network step and a motor decode, as the node does every 50 ms.
+    from som_codec.codec import Codec
+    from .controller import MTRNNController
+    with tempfile.TemporaryDirectory() as tmp:
+        codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 50, 43)), log=None)
+        from .training import save_checkpoint
+        arrays = {}
+        for m, s in codec.soms.items():
+            arrays.update(s.arrays(f'{m}/'))
+        path = Path(tmp) / 'checkpoint.pt'
+        save_checkpoint(path, model, opt, 0, [], arrays, tcfg, {})
+        ctrl = MTRNNController(path)
+        ctrl.start(np.full(43, 0.3))
+        for _ in range(5):
+            ctrl.step()
+        t0 = time.perf_counter()
+        for _ in range(50):
+            ctrl.step()
+        step_ms = (time.perf_counter() - t0) / 50 * 1000
+    return [Figure('mtrnn.epoch_vs_matmul_floor', epoch / floor, 'x floor', '<= 1.5',
+                   f'epoch {epoch:.2f} s vs matmul floor {floor:.2f} s; {sequences} x {steps} steps, '
+                   f'IO {cfg.n_io} + Cf {cfg.n_fast} + Cs {cfg.n_slow}'),
+            Figure('mtrnn.controller_step_ms', step_ms, 'ms', '<= 1', 'network step + motor SOM decode')]
+
+
+def _timed(fn) -> float:
+    start = time.perf_counter()
+    fn()
+    return time.perf_counter() - start

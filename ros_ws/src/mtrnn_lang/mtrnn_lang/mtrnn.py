@@ -92,11 +92,16 @@ class MTRNN(nn.Module):
             ctx = self.c0[:1].expand(batch, -1)
         return torch.cat([ctx.new_zeros(batch, io), ctx], dim=-1)
 
-    def step(self, u: torch.Tensor, x_io: torch.Tensor) -> torch.Tensor:
+    def weights(self) -> torch.Tensor:
+        """W with the IO<->Cs connections removed, transposed for x @ W.T (built once per sequence)."""
+        return (self.W * self.mask).T
+
+    def step(self, u: torch.Tensor, x_io: torch.Tensor, wt: torch.Tensor | None = None) -> torch.Tensor:
         """One leaky-integrator update: u(t+1) from u(t) and the IO input x_io(t)."""
         io = self.config.n_io
         x = torch.cat([x_io, torch.sigmoid(u[:, io:])], dim=-1)                 # (batch, units)
-        return u + self.inv_tau * (x @ (self.W * self.mask).T + self.b - u)
+        wt = self.weights() if wt is None else wt
+        return torch.lerp(u, torch.addmm(self.b, x, wt), self.inv_tau)        # u + (Wx + b - u) / tau
 
     # -- training and generation -------------------------------------------------------------------
     def forward(self, targets: torch.Tensor, feedback_rate: float | None = None,
@@ -111,9 +116,10 @@ class MTRNN(nn.Module):
         io = self.config.n_io
         u = self.initial_potentials(batch, sequence_ids)
         x_io = targets[:, 0]
+        wt = self.weights()
         logs, contexts = [], []
         for t in range(steps - 1):
-            u = self.step(u, x_io)
+            u = self.step(u, x_io, wt)
             log_y = self.log_softmax_groups(u[:, :io])                            # prediction of step t+1
             logs.append(log_y)
             if return_states:
@@ -132,9 +138,10 @@ class MTRNN(nn.Module):
         io = self.config.n_io
         u = self.initial_potentials(batch)
         x_io = first
+        wt = self.weights()
         out, contexts = [first], []
         for _ in range(steps - 1):
-            u = self.step(u, x_io)
+            u = self.step(u, x_io, wt)
             x_io = self.log_softmax_groups(u[:, :io]).exp()
             out.append(x_io)
             contexts.append(torch.sigmoid(u[:, io:]))

@@ -1,0 +1,68 @@
+"""Closed-loop generation for the robot: the MTRNN and the SOM codec behind a step-by-step API.
+
+No rclpy: the controller node is a thin adapter. ``start(first)`` takes the
+first step (command, head, torso and arm posture, raw units) and
+``step()`` returns the next joint targets in radians, 100 times for one action.
+Generation is closed loop in the network (the paper's r = 0); with
+``feedback`` the measured joint state replaces the network's own vision and
+motor prediction at each step (off by default, as in the paper).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from som_codec import layout
+
+from .training import codec_from_arrays, load_checkpoint
+
+
+class MTRNNController:
+    """One trained run (checkpoint with its SOMs), generating one action at a time."""
+
+    def __init__(self, checkpoint: str | Path, feedback: bool = False):
+        state = load_checkpoint(Path(checkpoint))
+        self.model = state['model_obj'].eval()
+        self.codec = codec_from_arrays(state['codec_arrays'])
+        self.feedback = feedback
+        self.lo, self.hi = layout.limits()
+        self._u = None
+        self._x = None
+        self.t = 0
+
+    def start(self, first_raw: np.ndarray) -> None:
+        """Begin an action from the 43 raw numbers of its first step (verb, noun, 41 joints in radians)."""
+        code = self.codec.encode(np.clip(layout.normalise(np.asarray(first_raw, dtype=np.float64)), 0, 1))
+        self._x = torch.from_numpy(code.astype(np.float32))[None]
+        self._u = self.model.initial_potentials(1)
+        self._wt = self.model.weights().detach().contiguous()
+        self.t = 0
+
+    @torch.no_grad()
+    def step(self, measured_joints: np.ndarray | None = None) -> np.ndarray:
+        """The next torso and arm targets (35, radians, layout.MOTOR order); advances one 50 ms step."""
+        if self._u is None:
+            raise RuntimeError('start() an action first')
+        if self.feedback and measured_joints is not None:
+            raw = np.concatenate([[0.0, 0.0], measured_joints])
+            code = self.codec.encode(np.clip(layout.normalise(raw), 0, 1))
+            io = torch.from_numpy(code.astype(np.float32))[None]
+            lang = self.codec.groups['language']
+            io[:, lang] = self._x[:, lang]
+            self._x = io
+        io_n = self.model.config.n_io
+        self._u = self.model.step(self._u, self._x, self._wt)
+        self._x = self.model.log_softmax_groups(self._u[:, :io_n]).exp()
+        self.t += 1
+        motor = np.clip(self.codec.decode_modality(self._x[0].numpy().astype(np.float64), 'motor'), 0.0, 1.0)
+        return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]
+
+    def plan(self, first_raw: np.ndarray, steps: int = 100) -> np.ndarray:
+        """Torso and arm targets of a whole action (steps - 1, 35), radians."""
+        self.start(first_raw)
+        return np.stack([self.step() for _ in range(steps - 1)])
+
+
+_MOTOR = layout.MODALITIES['motor']

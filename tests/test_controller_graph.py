@@ -1,0 +1,76 @@
+"""A tiny MTRNN trained inside the test drives the simulated arm through the controller node."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from diagnostic_msgs.msg import DiagnosticStatus
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory
+
+from mtrnn_lang.dataset import load
+from mtrnn_lang.launch import Graph
+from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
+from mtrnn_lang.ros import spin_until
+from mtrnn_lang.training import CHECKPOINT, TrainConfig, train
+from som_codec.codec import Codec
+
+pytestmark = pytest.mark.graph
+
+
+@pytest.fixture(scope='module')
+def checkpoint(tmp_path_factory):
+    root = tmp_path_factory.mktemp('ctrl')
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(root / 'demos'), '--verbs',
+                        'lift', 'push', '--nouns', 'ball', '--locations', '1', '--workers', '2'],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    ds = load(root / 'demos')
+    codec = Codec.fit(ds.steps, log=None)
+    targets = torch.from_numpy(codec.encode(ds.steps).astype(np.float32))
+    cfg = MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=16, n_slow=6)
+    arrays = {}
+    for m, s in codec.soms.items():
+        arrays.update(s.arrays(f'{m}/'))
+    train(MTRNN(cfg), targets, root / 'run', TrainConfig(epochs=30, lr=0.01, checkpoint_every=30), arrays,
+          progress=False, log=lambda *_: None)
+    return root / 'run' / CHECKPOINT
+
+
+def test_controller_acts_on_a_command_and_the_arm_follows(ros_env, ros_node, tmp_path, checkpoint):
+    params = tmp_path / 'graph.yaml'
+    params.write_text(f"""
+command_parser: {{ros__parameters: {{dictionary: 9x9}}}}
+icub_sim_bridge: {{ros__parameters: {{object: ball, location: 1}}}}
+mtrnn_controller: {{ros__parameters: {{checkpoint: '{checkpoint}', fixation_timeout: 8.0}}}}
+""")
+    with Graph(params, env=ros_env, log_dir=tmp_path / 'logs') as graph:
+        node = ros_node
+        statuses, trajectories, states = [], [], []
+        node.create_subscription(DiagnosticStatus, '/command_status', statuses.append, 50)
+        node.create_subscription(JointTrajectory, '/joint_trajectory', trajectories.append, 200)
+        node.create_subscription(JointState, '/joint_states', states.append, 50)
+        command = node.create_publisher(String, '/command', 10)
+        assert spin_until(node, lambda: states and command.get_subscription_count() > 0
+                          and node.count_subscribers('/semantic_command') >= 1
+                          and node.count_subscribers('/tracker/fixated') >= 1, 90), f'see {tmp_path / "logs"}'
+        for _ in range(5):  # discovery can still be settling: resend until the controller acts
+            command.publish(String(data='lift the ball'))
+            if spin_until(node, lambda: len(trajectories) > 10, 4.0):
+                break
+        assert len(trajectories) > 10, f'no targets; see {tmp_path / "logs"}'
+        command.publish(String(data='push the ball'))  # while acting
+        assert spin_until(node, lambda: any(s.name == 'mtrnn_controller' and s.level == DiagnosticStatus.ERROR
+                                            and 'busy' in s.message for s in statuses), 5)
+        assert spin_until(node, lambda: any(s.name == 'mtrnn_controller' and s.level == DiagnosticStatus.OK
+                                            for s in statuses), 15)
+        assert 95 <= len(trajectories) <= 100
+        last = trajectories[-1]
+        spin_until(node, lambda: False, 1.5)  # let the arm settle on the last target
+        measured = dict(zip(states[-1].name, states[-1].position))
+        errors = np.array([abs(measured[n] - p) for n, p in zip(last.joint_names, last.points[0].positions)])
+        # The joints sit on the network's last targets (a few may be held off by contact with the table).
+        assert np.median(errors) < 0.03 and np.mean(errors < 0.1) > 0.85, dict(zip(last.joint_names, errors))
+        assert not graph.dead()
