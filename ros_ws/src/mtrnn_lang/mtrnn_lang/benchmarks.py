@@ -146,8 +146,10 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> l
     targets = torch.softmax(torch.randn(sequences, steps, cfg.n_io, generator=gen), -1)
     tcfg = TrainConfig()
     opt = make_optimizer(model, tcfg, steps - 1)
+    from .mtrnn import target_entropy
+    entropy = target_entropy(targets[:, 1:])      # computed once per training run, as train() does
     train_epoch(model, opt, targets[:8], tcfg, 0)  # warm-up
-    epoch = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0)) for _ in range(repeats))
+    epoch = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)) for _ in range(repeats))
     n = cfg.size
     a, w, g = torch.randn(sequences, n), torch.randn(n, n), torch.randn(sequences, n)
 

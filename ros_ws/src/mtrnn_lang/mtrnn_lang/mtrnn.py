@@ -105,11 +105,13 @@ class MTRNN(nn.Module):
 
     # -- training and generation -------------------------------------------------------------------
     def forward(self, targets: torch.Tensor, feedback_rate: float | None = None,
-                sequence_ids: torch.Tensor | None = None, return_states: bool = False):
+                sequence_ids: torch.Tensor | None = None, return_states: bool = False,
+                target_entropy: torch.Tensor | None = None):
         """Predict steps 1..T-1 of ``targets`` (batch, T, io) from step 0 and the mixed feedback.
 
         Returns (log predictions (batch, T-1, io), loss); with ``return_states`` also
-        the context activities (batch, T-1, Cf + Cs).
+        the context activities (batch, T-1, Cf + Cs). ``target_entropy``: the targets'
+        entropy per sequence, if already known (training computes it once).
         """
         r = self.config.feedback_rate if feedback_rate is None else feedback_rate
         batch, steps, _ = targets.shape
@@ -124,9 +126,9 @@ class MTRNN(nn.Module):
             logs.append(log_y)
             if return_states:
                 contexts.append(torch.sigmoid(u[:, io:]))
-            x_io = (1 - r) * log_y.exp() + r * targets[:, t + 1] if r < 1 else targets[:, t + 1]
+            x_io = torch.lerp(log_y.exp(), targets[:, t + 1], r)                 # (1 - r) y + r y*
         log_pred = torch.stack(logs, dim=1)                                       # (batch, T-1, io)
-        loss = kl_divergence(targets[:, 1:], log_pred)
+        loss = kl_divergence(targets[:, 1:], log_pred, target_entropy)
         if return_states:
             return log_pred, loss, torch.stack(contexts, dim=1)
         return log_pred, loss
@@ -149,7 +151,17 @@ class MTRNN(nn.Module):
         return (seq, torch.stack(contexts, dim=1)) if return_states else seq
 
 
-def kl_divergence(target: torch.Tensor, log_pred: torch.Tensor) -> torch.Tensor:
-    """KL(target || pred) summed over time and IO units, averaged over sequences."""
-    t = target.clamp_min(1e-12)
-    return (target * (t.log() - log_pred)).sum(dim=(-1, -2)).mean()
+def kl_divergence(target: torch.Tensor, log_pred: torch.Tensor, entropy: torch.Tensor | None = None) -> torch.Tensor:
+    """KL(target || pred) summed over time and IO units, averaged over sequences.
+
+    KL = sum t log t - sum t log pred; the first term (minus the targets' entropy,
+    per sequence) does not depend on the network and may be passed in.
+    """
+    if entropy is None:
+        entropy = target_entropy(target)
+    return ((target * log_pred).sum(dim=(-1, -2)).neg() - entropy).mean()
+
+
+def target_entropy(target: torch.Tensor) -> torch.Tensor:
+    """-sum t log t over time and units, per sequence."""
+    return -(target * target.clamp_min(1e-12).log()).sum(dim=(-1, -2))

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .mtrnn import MTRNN, MTRNNConfig
+from .mtrnn import MTRNN, MTRNNConfig, target_entropy
 
 CHECKPOINT = 'checkpoint.pt'
 
@@ -104,8 +104,9 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         bar = tqdm(range(start_epoch, cfg.epochs), initial=start_epoch, total=cfg.epochs, unit='epoch',
                    disable=not progress, dynamic_ncols=True)
         t0 = time.perf_counter()
+        entropy = target_entropy(targets[:, 1:])
         for epoch in bar:
-            loss = train_epoch(model, optimizer, targets, cfg, epoch)
+            loss = train_epoch(model, optimizer, targets, cfg, epoch, entropy)
             if not math.isfinite(loss):
                 log(f'loss became {loss} at epoch {epoch + 1}; stopped, the last good checkpoint is {ckpt}')
                 break
@@ -124,17 +125,20 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
     return history
 
 
-def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig, epoch: int) -> float:
-    """One pass over the sequences; returns the mean loss."""
+def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig, epoch: int,
+                entropy: torch.Tensor | None = None) -> float:
+    """One pass over the sequences; returns the mean loss. ``entropy``: target_entropy(targets), cached."""
     n = targets.shape[0]
     batch = cfg.batch or n
+    entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
     order = torch.randperm(n, generator=torch.Generator().manual_seed(cfg.seed * 100003 + epoch)) \
         if batch < n else torch.arange(n)
     total = 0.0
     for start in range(0, n, batch):
         idx = order[start:start + batch]
         optimizer.zero_grad(set_to_none=True)
-        _, loss = model(targets[idx], sequence_ids=idx)
+        part = targets if batch >= n else targets[idx]   # the full batch needs no copy
+        _, loss = model(part, sequence_ids=idx, target_entropy=entropy[idx] if batch < n else entropy)
         loss.backward()
         optimizer.step()
         total += loss.item() * len(idx)
