@@ -12,7 +12,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import torch
 
 from som_codec import layout
 
@@ -35,12 +34,15 @@ class MTRNNController:
     def start(self, first_raw: np.ndarray) -> None:
         """Begin an action from the 43 raw numbers of its first step (verb, noun, 41 joints in radians)."""
         code = self.codec.encode(np.clip(layout.normalise(np.asarray(first_raw, dtype=np.float64)), 0, 1))
-        self._x = torch.from_numpy(code.astype(np.float32))[None]
-        self._u = self.model.initial_potentials(1)
-        self._wt = self.model.weights().detach().contiguous()
+        m = self.model
+        # One step is a 1 x N product: numpy does it without torch's per-op overhead (same equations).
+        self._wt = m.weights().detach().double().numpy().copy()
+        self._b = m.b.detach().double().numpy()
+        self._inv_tau = m.inv_tau.double().numpy()
+        self._u = m.initial_potentials(1).detach().double().numpy()[0]
+        self._x = code
         self.t = 0
 
-    @torch.no_grad()
     def step(self, measured_joints: np.ndarray | None = None) -> np.ndarray:
         """The next torso and arm targets (35, radians, layout.MOTOR order); advances one 50 ms step."""
         if self._u is None:
@@ -48,15 +50,20 @@ class MTRNNController:
         if self.feedback and measured_joints is not None:
             raw = np.concatenate([[0.0, 0.0], measured_joints])
             code = self.codec.encode(np.clip(layout.normalise(raw), 0, 1))
-            io = torch.from_numpy(code.astype(np.float32))[None]
             lang = self.codec.groups['language']
-            io[:, lang] = self._x[:, lang]
-            self._x = io
+            code[lang] = self._x[lang]
+            self._x = code
         io_n = self.model.config.n_io
-        self._u = self.model.step(self._u, self._x, self._wt)
-        self._x = self.model.log_softmax_groups(self._u[:, :io_n]).exp()
+        ctx = 1.0 / (1.0 + np.exp(-self._u[io_n:]))
+        pre = np.concatenate([self._x, ctx]) @ self._wt + self._b
+        self._u = self._u + self._inv_tau * (pre - self._u)
+        out = np.empty(io_n)
+        for a, b in self.model.groups:                       # softmax within each SOM group
+            e = np.exp(self._u[a:b] - self._u[a:b].max())
+            out[a:b] = e / e.sum()
+        self._x = out
         self.t += 1
-        motor = np.clip(self.codec.decode_modality(self._x[0].numpy().astype(np.float64), 'motor'), 0.0, 1.0)
+        motor = np.clip(self.codec.decode_modality(out, 'motor'), 0.0, 1.0)
         return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]
 
     def plan(self, first_raw: np.ndarray, steps: int = 100) -> np.ndarray:
