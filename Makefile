@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup test demo bench record train evaluate paper colcon clean
+.PHONY: setup test demo bench record train colcon clean
 
 setup: $(STAMP)
 
@@ -38,6 +38,11 @@ record: setup
 # Builds the three ament_python packages with colcon against the venv's ROS.
 colcon: setup
 	cd ros_ws && ../$(BIN)/colcon build --base-paths src
+
+# SOMs and MTRNN on the recorded demonstrations, set 1 held out; resumes an interrupted run.
+train: setup
+	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
+	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
 
 clean:
 	rm -rf ros_ws/build ros_ws/install ros_ws/log out

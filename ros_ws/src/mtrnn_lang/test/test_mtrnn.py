@@ -1,6 +1,5 @@
 """The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
 import numpy as np
-import pytest
 import torch
 
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
