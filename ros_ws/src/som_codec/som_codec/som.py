@@ -164,8 +164,9 @@ class SOM:
             b = np.concatenate([sw[:, 0] * y, math.sqrt(lam) * mi])
             out[i] = np.linalg.lstsq(M, b, rcond=None)[0][:-1]
         # A distribution no value would encode to (an untrained network's output) can put the
-        # fit far outside the map: keep it within the prototypes' range.
-        np.clip(out, self.weights.min(0), self.weights.max(0), out=out)
+        # fit far outside the map: keep it within the prototypes' range, widened by that range.
+        lo, hi = self.weights.min(0), self.weights.max(0)
+        np.clip(out, lo - (hi - lo), hi + (hi - lo), out=out)
         return out.reshape(mean.shape)
 
     # -- metrics -----------------------------------------------------------------------------------
