@@ -16,8 +16,11 @@ probabilities are linear in x: log p_j + ||w_j||^2 / T = (2/T) w_j . x + c.
 A least-squares fit over the units that carry the distribution (weighted by
 p_j, with a small ridge towards the probability-weighted prototype mean)
 recovers x; for a code that ``encode`` made it is exact up to rounding, so the
-codec does not bound the system's accuracy. ``decode(p, method='mean')`` gives
-the plain probability-weighted prototypes.
+codec does not bound the system's accuracy. For a distribution that no value
+encodes to exactly (a network's imperfect output), the decoder keeps whichever
+of the fit, the weighted mean and the best unit's prototype has the code
+closest to p. ``decode(p, method='mean')`` gives the plain probability-weighted
+prototypes.
 
 Saved as .npz (no pickle) with a format version; loading checks it.
 """
@@ -163,10 +166,20 @@ class SOM:
             M = np.vstack([sw * A, np.hstack([math.sqrt(lam) * np.eye(self.dim), np.zeros((self.dim, 1))])])
             b = np.concatenate([sw[:, 0] * y, math.sqrt(lam) * mi])
             out[i] = np.linalg.lstsq(M, b, rcond=None)[0][:-1]
-        # A distribution no value would encode to (an untrained network's output) can put the
-        # fit far outside the map: keep it within the prototypes' range, widened by that range.
-        lo, hi = self.weights.min(0), self.weights.max(0)
-        np.clip(out, lo - (hi - lo), hi + (hi - lo), out=out)
+        # A distribution no value encodes to (an imperfect network output) can put the fit anywhere:
+        # of the fit, the weighted mean and the best unit's prototype, keep the one whose own code
+        # is closest to p (KL). For a code that encode() made, that is the fit, exactly.
+        best = out
+        best_kl = _kl_rows(flat_p, self.encode(out))
+        if best_kl.max() < 1e-6:   # every row is a code that encode() made: the fit is exact
+            return out.reshape(mean.shape)
+        bmu = self.weights[flat_p.argmax(-1)]
+        for alt in (flat_mean, bmu):
+            kl = _kl_rows(flat_p, self.encode(alt))
+            better = kl < best_kl
+            best = np.where(better[:, None], alt, best)
+            best_kl = np.minimum(kl, best_kl)
+        out = best
         return out.reshape(mean.shape)
 
     # -- metrics -----------------------------------------------------------------------------------
@@ -217,6 +230,11 @@ class SOM:
     @classmethod
     def load(cls, path: str | Path) -> 'SOM':
         return cls.from_arrays(load_npz(path), where=str(path))
+
+
+def _kl_rows(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """KL(p || q) per row."""
+    return (p * (np.log(np.maximum(p, 1e-300)) - np.log(np.maximum(q, 1e-300)))).sum(-1)
 
 
 def _bmu(x: np.ndarray, w: np.ndarray, w_sq: np.ndarray) -> np.ndarray:
