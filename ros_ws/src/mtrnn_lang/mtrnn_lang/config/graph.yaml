@@ -15,3 +15,12 @@ icub_sim_bridge:
     tracker_rate_hz: 10.0
     camera_rate_hz: 0.0      # > 0 publishes /camera/image_raw
     visual: box              # box (fast) or mesh (the iCub's own meshes, slower camera)
+# Nodes that need a trained run join the graph when you have one (`mtrnn-lang train --out runs/set1`):
+# som_encoder:
+#   ros__parameters: {codec_file: runs/set1/codec.npz}      # /joint_states + /semantic_command -> /som/code
+# som_decoder:
+#   ros__parameters: {codec_file: runs/set1/codec.npz}      # /mtrnn/output -> /joint_trajectory
+# mtrnn_controller:
+#   ros__parameters: {checkpoint: runs/set1/checkpoint.pt, fixation_timeout: 5.0, feedback_joint_states: false}
+# recorder:
+#   ros__parameters: {out: recordings, name: '', duration: 0.0}   # records the graph to a bag
