@@ -152,6 +152,7 @@ def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray) -> np.ndarray:
     """
     codes = torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32))
     gen = model.generate(codes, steps.shape[1]).numpy().astype(np.float64)
-    decoded = codec.decode(gen.reshape(-1, gen.shape[-1])).reshape(steps.shape)
+    # Joints cannot leave their limits: decoded values are clipped to [0, 1], as the controller does.
+    decoded = np.clip(codec.decode(gen.reshape(-1, gen.shape[-1])).reshape(steps.shape), 0.0, 1.0)
     err = (decoded[..., 2:] - steps[..., 2:]) ** 2
     return np.sqrt(err.mean(axis=(0, 2)))

@@ -65,7 +65,7 @@ def plot_sequences(model, codec, part, path, count: int = 3) -> None:
     from som_codec.layout import STEP
     steps = part.steps[:count].astype(np.float64)
     gen = model.generate(torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32)), steps.shape[1]).numpy()
-    decoded = codec.decode(gen.astype(np.float64))
+    decoded = np.clip(codec.decode(gen.astype(np.float64)), 0.0, 1.0)
     fig, axes = plt.subplots(1, len(steps), figsize=(5 * len(steps), 3.2), squeeze=False)
     for k, ax in enumerate(axes[0]):
         moving = np.argsort(-steps[k].std(0))[:6]
