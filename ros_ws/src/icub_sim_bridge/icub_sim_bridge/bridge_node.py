@@ -21,7 +21,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from . import objects
-from .joints import MOTOR_JOINTS
+from .joints import INDEX, MOTOR_JOINTS
 from .node_main import spin
 from .simulator import ICubSim, SimConfig
 from .tracker import ObjectTracker
@@ -120,7 +120,7 @@ class BridgeNode(Node):
 
     # -- inputs --------------------------------------------------------------------------------
     def on_trajectory(self, msg: JointTrajectory) -> None:
-        unknown = [n for n in msg.joint_names if n not in _INDEX]
+        unknown = [n for n in msg.joint_names if n not in INDEX]
         if unknown:
             self.get_logger().warning(f'rejected /joint_trajectory: unknown joint(s) {unknown}; '
                                       f'joints are the 41 iCub motor names, e.g. r_elbow')
@@ -179,9 +179,9 @@ class BridgeNode(Node):
     def publish_state(self) -> None:
         stamp = self.stamp()
         self.clock_pub.publish(Clock(clock=stamp))
+        q, qd = self.sim.joint_state()
         self.joint_pub.publish(JointState(header=Header(stamp=stamp), name=list(MOTOR_JOINTS),
-                                          position=self.sim.joint_positions().tolist(),
-                                          velocity=self.sim.joint_velocities().tolist()))
+                                          position=q.tolist(), velocity=qd.tolist()))
         for name in self.sim.objects:
             pos, orn = self.sim.object_pose(name)
             self.pose_pubs[name].publish(PoseStamped(
@@ -194,8 +194,6 @@ class BridgeNode(Node):
         self.sim.close()
         return super().destroy_node()
 
-
-_INDEX = {n: i for i, n in enumerate(MOTOR_JOINTS)}
 
 
 def main(args=None):

@@ -20,7 +20,7 @@ import numpy as np
 
 from . import objects as obj
 from .effects import VERBS, Trace, achieved
-from .joints import MOTOR_JOINTS
+from .joints import INDEX, MOTOR_JOINTS
 from .simulator import HAND_HALF_WIDTH, PALM_DEPTH, ICubSim
 
 FIST_REACH = 0.05  # palm centre to the knuckles of a loose fist, m
@@ -29,7 +29,6 @@ from .tracker import ObjectTracker
 STEPS = 100            # ticks per demonstration (5 s at 20 Hz)
 FIXATION_TICKS = 60    # at most, before the demonstration starts
 TRACKER_EVERY = 2      # ticks per tracker update (10 Hz)
-_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
 
 #: Hand postures (motor values, radians) by name; the side prefix is added.
 HAND = {
@@ -230,9 +229,9 @@ class Demonstrator:
                 ik = sim.arm_ik(side, f.position, palm=f.palm, fingers=f.fingers, torso=f.torso, start=seed)
                 seed = ik
                 for name, value in ik.items():
-                    q[_INDEX[name]] = value
+                    q[INDEX[name]] = value
             for name, value in f.hand.items():
-                q[_INDEX[f'{side}_{name}']] = value
+                q[INDEX[f'{side}_{name}']] = value
             plan.append((f.tick, q))
         return plan
 
@@ -271,7 +270,7 @@ def _tremor(rng, n: int, amplitude: float = 0.006) -> np.ndarray:
 
 
 _HEAD_NAMES = MOTOR_JOINTS[:6]
-_HEAD = [_INDEX[m] for m in _HEAD_NAMES]
+_HEAD = [INDEX[m] for m in _HEAD_NAMES]
 _ARM_MASK = {side: np.array([1.0 if m.startswith(f'{side}_') and m[2:] in (
     'shoulder_pitch', 'shoulder_roll', 'shoulder_yaw', 'elbow', 'wrist_prosup') else 0.0 for m in MOTOR_JOINTS])
     for side in 'lr'}

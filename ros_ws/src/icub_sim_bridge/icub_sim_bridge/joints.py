@@ -14,3 +14,5 @@ RIGHT_ARM = tuple(f'r_{j}' for j in _ARM)
 
 #: All 41 motor joints, in the order of the 43-number time step (after verb, noun).
 MOTOR_JOINTS = HEAD + TORSO + LEFT_ARM + RIGHT_ARM
+#: Motor joint name -> its index in MOTOR_JOINTS.
+INDEX = {name: i for i, name in enumerate(MOTOR_JOINTS)}

@@ -30,7 +30,7 @@ import pybullet as pb
 from pybullet_utils import bullet_client
 
 from . import objects as obj
-from .joints import MOTOR_JOINTS
+from .joints import INDEX, MOTOR_JOINTS
 from .joints import TORSO as TORSO_JOINTS
 from .model import seated_urdf
 from .motors import motor_map
@@ -231,7 +231,7 @@ class ICubSim:
         """Position targets by motor name, clamped to limits; returns the names it did not know."""
         unknown = []
         for name, value in targets.items():
-            i = _MOTOR_INDEX.get(name)
+            i = INDEX.get(name)
             if i is None or not math.isfinite(value):
                 unknown.append(name)
             else:
@@ -249,12 +249,14 @@ class ICubSim:
 
     def joint_positions(self) -> np.ndarray:
         """The 41 motor positions (MOTOR_JOINTS order), radians, from the URDF joints."""
-        states = self.client.getJointStates(self.robot, self._urdf_idx)
-        return self.map.to_motors(np.array([s[0] for s in states]))
+        return self.joint_state()[0]
 
-    def joint_velocities(self) -> np.ndarray:
+    def joint_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(positions, velocities) of the 41 motors, from one read of the URDF joints."""
         states = self.client.getJointStates(self.robot, self._urdf_idx)
-        return self.map.A_pinv @ np.array([s[1] for s in states])
+        q = np.array([s[0] for s in states])
+        qd = np.array([s[1] for s in states])
+        return self.map.to_motors(q), self.map.A_pinv @ qd
 
     def _apply(self, motors: np.ndarray) -> None:
         q = np.clip(self.map.to_urdf(motors), self.map.urdf_lower, self.map.urdf_upper)
@@ -329,7 +331,7 @@ class ICubSim:
         return g[1] if g else None
 
     def _closure(self, side: str) -> float:
-        idx = [_MOTOR_INDEX[f'{side}_{m}'] for m in ('thumb_proximal', 'index_proximal', 'middle_proximal')]
+        idx = [INDEX[f'{side}_{m}'] for m in ('thumb_proximal', 'index_proximal', 'middle_proximal')]
         return float(np.mean(self._commanded[idx]))
 
     def _update_grasps(self) -> None:
@@ -381,8 +383,8 @@ class ICubSim:
         fidx = [self._joint_index[n] for n in free]
         movable = self._movable
         cols = [movable.index(i) for i in fidx]
-        lo = self.map.lower[[_MOTOR_INDEX[n] for n in free]]
-        hi = self.map.upper[[_MOTOR_INDEX[n] for n in free]]
+        lo = self.map.lower[[INDEX[n] for n in free]]
+        hi = self.map.upper[[INDEX[n] for n in free]]
         want = None if palm is None else hand_axes(side, palm, fingers)
         base_rot = np.array(c.getMatrixFromQuaternion(c.getBasePositionAndOrientation(self.robot)[1])).reshape(3, 3)
         tool = np.asarray(PALM_CENTRE[side] if tool is None else tool, dtype=float)
@@ -472,7 +474,6 @@ class ICubSim:
         return self.config.camera_height / 2 / math.tan(math.radians(self.config.camera_fov) / 2)
 
 
-_MOTOR_INDEX = {m: i for i, m in enumerate(MOTOR_JOINTS)}
 #: Centre of the palm in each hand link's frame (from the palm's collision box).
 PALM_CENTRE = {'r': (-0.037, 0.009, 0.015), 'l': (0.04, 0.01, 0.016)}
 #: Height above which ``arm_ik`` never asks the elbow to be (see ``elbow_above``).

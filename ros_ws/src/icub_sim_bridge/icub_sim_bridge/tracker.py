@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import objects as obj
-from .simulator import _MOTOR_INDEX, ICubSim
+from .joints import INDEX
+from .simulator import ICubSim
 
 EYE = 'l_eye'
 INTEROCULAR = 0.068   # m, iCub eye baseline
@@ -101,11 +102,11 @@ class ObjectTracker:
         rvec = np.cross(gaze, up)
         J = self._jacobian(gaze, rvec, up)                       # (2, 4): [pitch, yaw, tilt, version]
         Jn, Je = J[:, :2], J[:, 2:]
-        eye_offset = Je @ np.array([q[_MOTOR_INDEX['eyes_tilt']], q[_MOTOR_INDEX['eyes_version']]])
-        neck_now = q[[_MOTOR_INDEX['neck_pitch'], _MOTOR_INDEX['neck_yaw']]]
-        eyes_now = q[[_MOTOR_INDEX['eyes_tilt'], _MOTOR_INDEX['eyes_version']]]
-        neck_lim = sim.map.lower[[_MOTOR_INDEX['neck_pitch'], _MOTOR_INDEX['neck_yaw']]], \
-            sim.map.upper[[_MOTOR_INDEX['neck_pitch'], _MOTOR_INDEX['neck_yaw']]]
+        eye_offset = Je @ np.array([q[INDEX['eyes_tilt']], q[INDEX['eyes_version']]])
+        neck_now = q[[INDEX['neck_pitch'], INDEX['neck_yaw']]]
+        eyes_now = q[[INDEX['eyes_tilt'], INDEX['eyes_version']]]
+        neck_lim = sim.map.lower[[INDEX['neck_pitch'], INDEX['neck_yaw']]], \
+            sim.map.upper[[INDEX['neck_pitch'], INDEX['neck_yaw']]]
         want_neck = neck_now + np.linalg.pinv(Jn) @ (self.neck_share * (eye_offset + self.gain * err))
         # The eyes make up whatever the neck cannot do within its limits.
         d_neck = np.clip(want_neck, *neck_lim) - neck_now

@@ -137,9 +137,9 @@ class Recorder:
             ns, st = stamp()
             header = Header(stamp=st, frame_id='world')
             writer.write_msg('/clock', Clock(clock=st), ns)
+            q, qd = sim.joint_state()
             writer.write_msg('/joint_states', JointState(header=Header(stamp=st), name=list(MOTOR_JOINTS),
-                                                         position=sim.joint_positions().tolist(),
-                                                         velocity=sim.joint_velocities().tolist()), ns)
+                                                         position=q.tolist(), velocity=qd.tolist()), ns)
             p, q = sim.object_pose(job.noun)
             writer.write_msg(f'/objects/{job.noun}/pose', PoseStamped(header=header, pose=Pose(
                 position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),

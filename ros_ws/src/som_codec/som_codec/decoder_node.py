@@ -19,10 +19,7 @@ from .codec import Codec
 class DecoderNode(Node):
     def __init__(self):
         super().__init__('som_decoder')
-        path = self.declare_parameter('codec_file', '').value
-        if not path:
-            raise ValueError('parameter codec_file is empty: give the codec.npz that `mtrnn-lang train` wrote')
-        self.codec = Codec.load(path)
+        self.codec = Codec.from_parameter(self)
         lo, hi = layout.limits()
         self.lo, self.hi = lo[layout.MODALITIES['motor']], hi[layout.MODALITIES['motor']]
         self.pub = self.create_publisher(JointTrajectory, '/joint_trajectory', 10)

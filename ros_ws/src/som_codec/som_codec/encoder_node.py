@@ -19,15 +19,12 @@ from .codec import Codec
 class EncoderNode(Node):
     def __init__(self):
         super().__init__('som_encoder')
-        path = self.declare_parameter('codec_file', '').value
-        if not path:
-            raise ValueError('parameter codec_file is empty: give the codec.npz that `mtrnn-lang train` wrote')
-        self.codec = Codec.load(path)
+        self.codec = Codec.from_parameter(self)
         self.command = None
         self.pub = self.create_publisher(Float32MultiArray, '/som/code', 10)
         self.create_subscription(Float32MultiArray, '/semantic_command', self.on_command, 10)
         self.create_subscription(JointState, '/joint_states', self.on_joints, 10)
-        self.get_logger().info(f'encoding steps into {self.codec.io_size} SOM units from {path}')
+        self.get_logger().info(f'encoding steps into {self.codec.io_size} SOM units from {self.get_parameter("codec_file").value}')
 
     def on_command(self, msg):
         if len(msg.data) == 2:
