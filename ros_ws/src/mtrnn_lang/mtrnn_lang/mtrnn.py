@@ -13,7 +13,12 @@ for it), or one per training sequence for analysis. The IO input mixes the
 network's own prediction y with the target y* by the feedback rate r
 (paper equation "feedback-rate"): x = (1 - r) y + r y*, r = 0.1 in training,
 0 in generation. Loss: KL(y* || y) summed over time and IO units (paper
-equation "energy"), here averaged over sequences; gradients by BPTT (autograd).
+equation "energy"), here averaged over sequences.
+
+Gradients by BPTT. Training uses a hand-written backward pass (``BPTT``) that
+keeps every step's potentials and inputs and forms the weight gradient as one
+large matmul over all steps; autograd's per-step graph is about 1.7x slower.
+``forward(..., fused=False)`` is the plain autograd version it is tested against.
 """
 from __future__ import annotations
 
@@ -106,17 +111,23 @@ class MTRNN(nn.Module):
     # -- training and generation -------------------------------------------------------------------
     def forward(self, targets: torch.Tensor, feedback_rate: float | None = None,
                 sequence_ids: torch.Tensor | None = None, return_states: bool = False,
-                target_entropy: torch.Tensor | None = None):
+                entropy: torch.Tensor | None = None, fused: bool = True):
         """Predict steps 1..T-1 of ``targets`` (batch, T, io) from step 0 and the mixed feedback.
 
         Returns (log predictions (batch, T-1, io), loss); with ``return_states`` also
-        the context activities (batch, T-1, Cf + Cs). ``target_entropy``: the targets'
-        entropy per sequence, if already known (training computes it once).
+        the context activities (batch, T-1, Cf + Cs). ``entropy``: the targets'
+        entropy per sequence, if already known (training computes it once). The fused
+        path (default) differentiates the loss only, not the returned predictions.
         """
         r = self.config.feedback_rate if feedback_rate is None else feedback_rate
         batch, steps, _ = targets.shape
         io = self.config.n_io
         u = self.initial_potentials(batch, sequence_ids)
+        if fused and not return_states:
+            entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
+            log_pred, cross = BPTT.apply(self.W, self.b, u[:, io:], targets, self.mask, self.inv_tau, r,
+                                         tuple(self.groups))
+            return log_pred, cross - entropy.mean()
         x_io = targets[:, 0]
         wt = self.weights()
         logs, contexts = [], []
@@ -128,7 +139,7 @@ class MTRNN(nn.Module):
                 contexts.append(torch.sigmoid(u[:, io:]))
             x_io = torch.lerp(log_y.exp(), targets[:, t + 1], r)                 # (1 - r) y + r y*
         log_pred = torch.stack(logs, dim=1)                                       # (batch, T-1, io)
-        loss = kl_divergence(targets[:, 1:], log_pred, target_entropy)
+        loss = kl_divergence(targets[:, 1:], log_pred, entropy)
         if return_states:
             return log_pred, loss, torch.stack(contexts, dim=1)
         return log_pred, loss
@@ -149,6 +160,79 @@ class MTRNN(nn.Module):
             contexts.append(torch.sigmoid(u[:, io:]))
         seq = torch.stack(out, dim=1)
         return (seq, torch.stack(contexts, dim=1)) if return_states else seq
+
+
+class BPTT(torch.autograd.Function):
+    """The training pass with a hand-written backward: returns (log predictions, cross-entropy).
+
+    Forward, for t = 0..T-2, with x(t) = [x_io(t), sigmoid(u_ctx(t))] and k = 1/tau:
+        u(t+1) = (1 - k) u(t) + k (W x(t) + b),   y(t+1) = softmax_groups(u_io(t+1)),
+        x_io(t+1) = (1 - r) y(t+1) + r y*(t+1),   x_io(0) = y*(0).
+    The cross-entropy -sum y* log y (summed over time and units, averaged over the
+    batch) is the KL loss up to the targets' entropy. Backward runs the adjoint
+    g(t) = dL/du(t) from t = T-1 down to 0 and then forms dW = sum_t d(t)^T x(t)
+    as one matmul. Only the loss is differentiated.
+    """
+
+    @staticmethod
+    def forward(ctx, W, b, context0, targets, mask, inv_tau, r, groups):
+        batch, steps, io = targets.shape
+        n = W.shape[0]
+        wt = (W * mask).T
+        U = targets.new_empty(steps, batch, n)           # potentials u(0..T-1)
+        X = targets.new_empty(steps - 1, batch, n)       # inputs x(0..T-2)
+        LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1)
+        Y = torch.empty_like(LP)                         # y(1..T-1)
+        U[0, :, :io] = 0
+        U[0, :, io:] = context0
+        X[0, :, :io] = targets[:, 0]
+        for t in range(steps - 1):
+            torch.sigmoid(U[t, :, io:], out=X[t, :, io:])
+            torch.lerp(U[t], torch.addmm(b, X[t], wt), inv_tau, out=U[t + 1])
+            for a, z in groups:
+                LP[t, :, a:z] = torch.log_softmax(U[t + 1, :, a:z], dim=-1)
+            torch.exp(LP[t], out=Y[t])
+            if t + 1 < steps - 1:
+                torch.lerp(Y[t], targets[:, t + 1], r, out=X[t + 1, :, :io])
+        log_pred = LP.transpose(0, 1)
+        cross = -(targets[:, 1:] * log_pred).sum() / batch
+        ctx.save_for_backward(W, mask, inv_tau, targets, X, Y)
+        ctx.r, ctx.groups = r, groups
+        ctx.mark_non_differentiable(log_pred)
+        return log_pred, cross
+
+    @staticmethod
+    def backward(ctx, _grad_log_pred, grad_cross):
+        W, mask, inv_tau, targets, X, Y = ctx.saved_tensors
+        r, groups = ctx.r, ctx.groups
+        steps, batch, io = Y.shape[0] + 1, Y.shape[1], Y.shape[2]
+        n = W.shape[0]
+        wm = W * mask
+        keep = 1 - inv_tau
+        # d(cross)/du_io(t) = (y(t) * group sum of y*(t) - y*(t)) / batch, for all t at once.
+        target = targets[:, 1:].transpose(0, 1)
+        loss_grad = torch.empty_like(Y)
+        for a, z in groups:
+            torch.mul(Y[..., a:z], target[..., a:z].sum(-1, keepdim=True), out=loss_grad[..., a:z])
+        loss_grad.sub_(target).mul_(grad_cross / batch)
+        sig_grad = X[..., io:] * (1 - X[..., io:])       # sigmoid'(u_ctx(t)), t = 0..T-2
+        D = X.new_empty(steps - 1, batch, n)             # d(t) = k * g(t+1)
+        g = X.new_zeros(batch, n)                        # g(t) = dL/du(t), from t = T-1 down
+        g[:, :io] = loss_grad[steps - 2]
+        for t in range(steps - 2, -1, -1):
+            d = torch.mul(g, inv_tau, out=D[t])
+            dx = d @ wm                                  # dL/dx(t)
+            g.mul_(keep)
+            g[:, io:].addcmul_(dx[:, io:], sig_grad[t])
+            if t >= 1:                                   # x_io(t) = (1 - r) y(t) + r y*(t): softmax backward
+                y = Y[t - 1]
+                p = dx[:, :io] * y
+                for a, z in groups:
+                    p[:, a:z].addcmul_(y[:, a:z], p[:, a:z].sum(-1, keepdim=True), value=-1)
+                g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
+        flat_d = D.reshape(-1, n)
+        grad_w = (flat_d.T @ X.reshape(-1, n)) * mask
+        return grad_w, flat_d.sum(0), g[:, io:], None, None, None, None, None
 
 
 def kl_divergence(target: torch.Tensor, log_pred: torch.Tensor, entropy: torch.Tensor | None = None) -> torch.Tensor:

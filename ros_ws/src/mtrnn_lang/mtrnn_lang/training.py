@@ -138,7 +138,7 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
         idx = order[start:start + batch]
         optimizer.zero_grad(set_to_none=True)
         part = targets if batch >= n else targets[idx]   # the full batch needs no copy
-        _, loss = model(part, sequence_ids=idx, target_entropy=entropy[idx] if batch < n else entropy)
+        _, loss = model(part, sequence_ids=idx, entropy=entropy[idx] if batch < n else entropy)
         loss.backward()
         optimizer.step()
         total += loss.item() * len(idx)

@@ -27,6 +27,20 @@ def test_gradient_matches_finite_differences():
     assert torch.autograd.gradcheck(loss_of, params, eps=1e-6, atol=1e-5)
 
 
+def test_hand_written_bptt_matches_autograd():
+    cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': TINY.io_groups, 'per_sequence_init': 4})
+    model = MTRNN(cfg).double()
+    targets = _targets().double()
+    results = []
+    for fused in (True, False):
+        model.zero_grad()
+        log_pred, loss = model(targets, sequence_ids=torch.arange(4), fused=fused)
+        loss.backward()
+        results.append([log_pred.detach(), loss.detach()] + [p.grad.clone() for p in (model.W, model.b, model.c0)])
+    for fused, reference in zip(*results):
+        torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-12)
+
+
 def test_no_weights_between_io_and_slow_context():
     model = MTRNN(TINY)
     io, f = TINY.n_io, TINY.n_fast
