@@ -6,11 +6,21 @@ time), /objects/<name>/pose, /tracker/target and /tracker/fixated; optionally
 Follows the noun of the latest accepted command on /command_status with its
 object tracker. Services: ~/reset (scene from the object, location and seed
 parameters), ~/pause (SetBool) and ~/step (one control tick while paused).
+
+It also judges actions in physics: from an accepted command (the parser's OK
+status, with verb_word and noun_word) until a node reports the action done (an
+OK status with the value action=done) it traces the object and the hand, then,
+after the object has settled, scores the verb's success criterion
+(effects.achieved) and says so on /command_status (OK: achieved, WARN: not),
+with pictures of the motion and the end state when ``snapshot_dir`` is set.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from pathlib import Path
+
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -21,12 +31,27 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from . import objects
+from .effects import VERBS, Trace, achieved, acting_side, observe
 from .joints import INDEX, MOTOR_JOINTS
 from .node_main import spin
+from .pictures import frame_strip, write_png
 from .simulator import ICubSim, SimConfig
 from .tracker import ObjectTracker
 
 FRAME = 'world'
+
+
+@dataclass
+class Action:
+    """An action being judged: what was asked, the trace so far, and pictures."""
+
+    verb: str
+    noun: str
+    side: str
+    trace: Trace
+    started: float                     # simulation time
+    frames: list = field(default_factory=list)
+    settle: int | None = None          # ticks left before judging, once the action is done
 
 
 class BridgeNode(Node):
@@ -44,6 +69,13 @@ class BridgeNode(Node):
         tracker_hz = p('tracker_rate_hz', 10.0, 'object tracker updates per simulated second')
         camera_hz = p('camera_rate_hz', 0.0, '/camera/image_raw images per simulated second; 0 = off')
         visual = p('visual', 'box', "'box' (fast) or 'mesh' (the iCub's meshes)")
+        self.snapshot_dir = p('snapshot_dir', '', "folder for a frame strip and an end-state picture of each "
+                                                  "judged action; '' = none")
+        self.frame_every = max(1, p('frame_every', 10, 'control ticks between frames of the strip'))
+        self.settle_ticks = max(0, p('settle_ticks', 10, 'control ticks the object settles before judging'))
+        self.action_timeout = p('action_timeout', 30.0, 'simulated seconds after which an action that no node '
+                                                        'reported done is dropped unjudged')
+        self.action: Action | None = None
         self._validate()
         self.sim = ICubSim(SimConfig(gui=gui, visual=visual))
         self.tracker = ObjectTracker(self.sim)
@@ -53,6 +85,7 @@ class BridgeNode(Node):
         self.paused = False
         self.pending: list[tuple[float, dict[str, float]]] = []  # (sim time, targets) of trajectory points
 
+        self.status_pub = self.create_publisher(DiagnosticStatus, '/command_status', 10)
         self.joint_pub = self.create_publisher(JointState, '/joint_states', 10)
         self.clock_pub = self.create_publisher(Clock, '/clock', 10)
         self.target_pub = self.create_publisher(PointStamped, '/tracker/target', 10)
@@ -88,6 +121,7 @@ class BridgeNode(Node):
         self.sim.reset(self.object, self.location, self.seed)
         self.tracker.set_target(self.track or None)
         self.pending.clear()
+        self.action = None
 
     def on_reset(self, request, response):
         self.object = self.get_parameter('object').value
@@ -138,13 +172,58 @@ class BridgeNode(Node):
                          dict(zip(msg.joint_names, pt.positions))) for pt in msg.points]
 
     def on_status(self, msg: DiagnosticStatus) -> None:
-        if self.track or msg.level != DiagnosticStatus.OK:
+        if msg.name == self.get_name():
             return
-        noun = {kv.key: kv.value for kv in msg.values}.get('noun_word')
-        if noun:
+        values = {kv.key: kv.value for kv in msg.values}
+        if msg.level == DiagnosticStatus.OK and values.get('action') == 'done':
+            if self.action is not None and self.action.settle is None:
+                self.action.settle = self.settle_ticks
+            return
+        if values.get('action') == 'failed':
+            self.action = None
+            return
+        noun = values.get('noun_word')
+        if msg.level != DiagnosticStatus.OK or not noun:
+            return
+        if not self.track:
             if noun not in self.sim.objects:
                 self.get_logger().warning(f'asked to look at the {noun}, but the table has {list(self.sim.objects)}')
             self.tracker.set_target(noun if noun in objects.OBJECTS else None)
+        verb = values.get('verb_word')
+        if verb in VERBS and noun in self.sim.objects and self.action is None:
+            pos, _ = self.sim.object_pose(noun)
+            self.action = Action(verb, noun, acting_side(pos[1]), Trace(object_start=pos), self.sim.time)
+
+    def follow_action(self) -> None:
+        """One tick of the action being judged: trace, picture, and the verdict once it has settled."""
+        act = self.action
+        observe(self.sim, act.trace, act.noun, act.side)
+        if self.snapshot_dir and self.sim.ticks % self.frame_every == 0:
+            act.frames.append(self.sim.snapshot(320, 240))
+        if act.settle is None:
+            if self.sim.time - act.started > self.action_timeout:
+                self.get_logger().info(f'{act.verb} {act.noun}: no node reported the action done within '
+                                       f'{self.action_timeout:g} s; not judged')
+                self.action = None
+            return
+        if act.settle > 0:
+            act.settle -= 1
+            return
+        self.action = None
+        act.trace.held = self.sim.held_object(act.side) == act.noun
+        ok, why = achieved(act.verb, act.trace)
+        values = {'verb_word': act.verb, 'noun_word': act.noun, 'achieved': str(ok).lower(), 'effect': why}
+        if self.snapshot_dir:
+            stem = Path(self.snapshot_dir) / f'{act.verb.replace(" ", "_")}_{act.noun}'
+            end = self.sim.snapshot()
+            values['end_picture'] = str(write_png(f'{stem}_end.png', end))
+            strip = frame_strip(act.frames + [self.sim.snapshot(320, 240)])
+            values['frames_picture'] = str(write_png(f'{stem}_frames.png', strip))
+        message = f'{act.verb} the {act.noun}: {"achieved" if ok else "not achieved"} ({why})'
+        self.status_pub.publish(DiagnosticStatus(
+            level=DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, name=self.get_name(), message=message,
+            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        (self.get_logger().info if ok else self.get_logger().warning)(message)
 
     # -- loop ----------------------------------------------------------------------------------
     def tick(self) -> None:
@@ -166,6 +245,8 @@ class BridgeNode(Node):
             self.fixated_pub.publish(Bool(data=bool(result.fixated)))
         self.sim.step(1)
         self.publish_state()
+        if self.action is not None:
+            self.follow_action()
         if self.image_pub and self.sim.ticks % self.camera_every == 0:
             rgb = self.sim.camera_image()
             h, w, _ = rgb.shape

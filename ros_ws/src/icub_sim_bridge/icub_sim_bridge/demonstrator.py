@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from . import objects as obj
-from .effects import VERBS, Trace, achieved
+from .effects import VERBS, Trace, achieved, acting_side, observe
 from .joints import INDEX, MOTOR_JOINTS
 from .simulator import HAND_HALF_WIDTH, PALM_DEPTH, ICubSim
 
@@ -119,7 +119,7 @@ class Demonstrator:
         sim.reset(noun, location, seed)
         rng = np.random.default_rng([seed, VERBS.index(verb), obj.NAMES.index(noun), location])
         fixation = self.fixate(noun)
-        side = 'r' if obj.LOCATIONS[location][1] < 0 else 'l'
+        side = acting_side(obj.LOCATIONS[location][1])
         plan = self._solve(side, self.keyframes(verb, noun, side, rng))
         tremor = _tremor(rng, len(MOTOR_JOINTS))
         pos, _ = sim.object_pose(noun)
@@ -140,7 +140,7 @@ class Demonstrator:
             poses.append(np.concatenate([p, q]))
             last = self.tracker.last.target
             seen.append(last if last is not None else (seen[-1] if seen else p))
-            self._observe(trace, noun, side)
+            observe(self.sim, trace, noun, side)
             if on_tick:
                 on_tick(t)
         trace.held = sim.held_object(side) == noun
@@ -234,22 +234,6 @@ class Demonstrator:
                 q[INDEX[f'{side}_{name}']] = value
             plan.append((f.tick, q))
         return plan
-
-    def _observe(self, trace: Trace, noun: str, side: str) -> None:
-        sim = self.sim
-        p, _ = sim.object_pose(noun)
-        centre = p + np.array([0, 0, obj.OBJECTS[noun].height / 2])
-        trace.object_path.append(p)
-        trace.object_centre.append(centre)
-        trace.touched.append(bool(sim.robot_contacts(noun)))
-        trace.palm_distance.append(float(np.linalg.norm(sim.palm_position(side) - centre)))
-        _, orn = sim.link_pose(f'{side}_hand')
-        # An extended index points along the hand's finger axis (-x of the right hand link, +x of the left).
-        direction = np.array(sim.client.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 0] * (-1 if side == 'r' else 1)
-        distal, _ = sim.link_pose(f'{side}_hand_index_2')
-        trace.index_tip.append(distal + 0.025 * direction)
-        trace.index_dir.append(direction)
-        trace.hand_gap.append(sim.hand_gap(noun, side))
 
 
 def _interpolate(plan: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:

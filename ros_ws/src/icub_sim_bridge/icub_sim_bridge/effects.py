@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import objects as obj
+
 VERBS = ('slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point', 'grasp', 'lift')
 
 
@@ -48,6 +50,28 @@ class Trace:
     @property
     def max_travel(self) -> float:
         return float(max(np.linalg.norm(np.asarray(p) - self.object_start) for p in self.object_path))
+
+
+def acting_side(y: float) -> str:
+    """The hand that acts on an object at world y: 'r' on the robot's right (y < 0), else 'l'."""
+    return 'r' if y < 0 else 'l'
+
+
+def observe(sim, trace: Trace, noun: str, side: str) -> None:
+    """Append one tick of what the criteria need, read from the simulator (an ICubSim)."""
+    p, _ = sim.object_pose(noun)
+    centre = p + np.array([0, 0, obj.OBJECTS[noun].height / 2])
+    trace.object_path.append(p)
+    trace.object_centre.append(centre)
+    trace.touched.append(bool(sim.robot_contacts(noun)))
+    trace.palm_distance.append(float(np.linalg.norm(sim.palm_position(side) - centre)))
+    _, orn = sim.link_pose(f'{side}_hand')
+    # An extended index points along the hand's finger axis (-x of the right hand link, +x of the left).
+    direction = np.array(sim.client.getMatrixFromQuaternion(orn)).reshape(3, 3)[:, 0] * (-1 if side == 'r' else 1)
+    distal, _ = sim.link_pose(f'{side}_hand_index_2')
+    trace.index_tip.append(distal + 0.025 * direction)
+    trace.index_dir.append(direction)
+    trace.hand_gap.append(sim.hand_gap(noun, side))
 
 
 def achieved(verb: str, trace: Trace) -> tuple[bool, str]:

@@ -4,8 +4,8 @@ On a command it waits for the tracker to fixate the object (/tracker/fixated;
 ERROR status after ``fixation_timeout`` s), takes the current joint state as the
 first step, then generates one step per 50 ms with the MTRNN and publishes the
 decoded torso and arm targets on /joint_trajectory (the head stays with the
-tracker). A command that arrives while it acts is rejected; an OK status says
-when it is done.
+tracker). A command that arrives while it acts is rejected; an OK status with
+action=done says when it is done (the bridge then judges the verb's effect).
 """
 from __future__ import annotations
 
@@ -53,8 +53,10 @@ class ControllerNode(Node):
         self.get_logger().info(f'MTRNN controller ready ({checkpoint}, feedback {feedback})')
 
     def report(self, ok: bool, message: str) -> None:
+        """OK with action=done when the action ends, ERROR with action=failed when it cannot start."""
         verb, noun = self.command if self.command is not None else ('', '')
-        self.status_pub.publish(make_status(self.get_name(), ok, message, verb=f'{verb:.1f}', noun=f'{noun:.1f}'))
+        self.status_pub.publish(make_status(self.get_name(), ok, message, verb=f'{verb:.1f}', noun=f'{noun:.1f}',
+                                            action='done' if ok else 'failed'))
         (self.get_logger().info if ok else self.get_logger().warning)(message)
 
     def on_command(self, msg: Float32MultiArray) -> None:

@@ -1,7 +1,12 @@
-"""Bring up the graph headless, send a command and report what the robot did.
+"""Bring up the whole graph headless, send one command and report what the robot did.
 
-Until the MTRNN controller lands this brings up the parser and the simulated
-iCub, sends the command and waits for the tracker to fixate the named object.
+Starts the parser, the simulated iCub (with the command's object at --location)
+and the MTRNN controller with a trained checkpoint (by default the small one
+shipped with the package, which `make train` reproduces), sends the command,
+waits while the tracker fixates the object and the network moves the arm, and
+prints the simulator's verdict on the verb's success criterion. Pictures of the
+motion (a frame strip) and of the end state go to --out. Exit status 0 when the
+effect was achieved, 1 when it was not or something failed.
 """
 from __future__ import annotations
 
@@ -9,66 +14,98 @@ import os
 import time
 from pathlib import Path
 
+SHIPPED = Path(__file__).resolve().parent.parent / 'data' / 'demo_checkpoint.pt'
+
 
 def add_arguments(parser):
     parser.add_argument('text', nargs='?', default='lift the ball', help='command (default: "%(default)s")')
-    parser.add_argument('--location', type=int, default=None, help='object location 0-5 (default: seeded)')
-    parser.add_argument('--out', type=Path, default=Path('out/demo'), help='where pictures and logs go')
+    parser.add_argument('--location', type=int, default=2, help='object location 0-5 (default: %(default)s)')
+    parser.add_argument('--checkpoint', type=Path, default=SHIPPED,
+                        help='RUN/checkpoint.pt from `mtrnn-lang train` (default: the shipped demo checkpoint)')
+    parser.add_argument('--out', type=Path, default=Path('out/demo'), help='pictures, logs and the graph params')
+    parser.add_argument('--gui', action='store_true', help='open the pybullet window')
 
 
 def run(args) -> int:
     import rclpy
+    import yaml
     from diagnostic_msgs.msg import DiagnosticStatus
     from std_msgs.msg import String
 
-    from ..launch import DEFAULT_PARAMS, Graph, graph_nodes
+    from .. import dictionary
+    from ..command_parser import CommandParser
+    from ..launch import DEFAULT_PARAMS, Graph
     from ..ros import private_domain_id, spin_until
     from ..status import TOPIC, status_values
 
+    parsed = CommandParser(dictionary.load('9x9')).parse(args.text)
+    if not parsed.accepted:
+        print(f'rejected {args.text!r}: {parsed.message}')
+        return 1
+    if not args.checkpoint.exists():
+        print(f'error: no checkpoint at {args.checkpoint}; train one with `make train` or give --checkpoint')
+        return 1
+    params = yaml.safe_load(DEFAULT_PARAMS.read_text())
+    params['icub_sim_bridge']['ros__parameters'].update(
+        object=parsed.noun_word, location=args.location, gui=args.gui, snapshot_dir=str(args.out.resolve()))
+    params['mtrnn_controller'] = {'ros__parameters': {'checkpoint': str(args.checkpoint.resolve())}}
+    args.out.mkdir(parents=True, exist_ok=True)
+    params_file = args.out / 'graph.yaml'
+    params_file.write_text(yaml.safe_dump(params, sort_keys=False))
     os.environ.setdefault('ROS_DOMAIN_ID', str(private_domain_id()))
-    names = graph_nodes(DEFAULT_PARAMS)
+    names = list(params)
     print(f'bringing up {", ".join(names)} (ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, logs in {args.out})')
-    with Graph(DEFAULT_PARAMS, log_dir=args.out / 'logs') as graph:
+    start = time.monotonic()
+    with Graph(params_file, log_dir=args.out / 'logs') as graph:
         rclpy.init()
         node = rclpy.create_node('mtrnn_lang_demo')
         try:
             statuses: list[DiagnosticStatus] = []
             pub = node.create_publisher(String, '/command', 10)
-            sub = node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 10)
-            t0 = time.monotonic()
-            # Every node is on the graph, and the bridge hears the parser's answers.
-            listeners = 2 if 'icub_sim_bridge' in names else 1
+            node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 50)
 
-            def up():
+            def up():   # every node is on the graph and hears the parser's answers
                 return (set(names) <= set(node.get_node_names()) and pub.get_subscription_count() > 0
-                        and sub.get_publisher_count() > 0 and node.count_subscribers(TOPIC) >= listeners)
+                        and node.count_subscribers(TOPIC) >= 2 and node.count_publishers(TOPIC) >= 3)
 
-            if not spin_until(node, lambda: up() or graph.dead(), 90.0) or graph.dead():
+            def first(source, since=0):
+                return next((s for s in statuses[since:] if s.name == source), None)
+
+            if not spin_until(node, lambda: up() or graph.dead(), 120.0) or graph.dead():
                 print(f'the graph did not come up; see {args.out / "logs"}')
                 return 1
-            print(f'graph up in {time.monotonic() - t0:.1f} s; sending {args.text!r}')
+            print(f'graph up in {time.monotonic() - start:.1f} s; sending {args.text!r}')
             pub.publish(String(data=args.text))
-            if not spin_until(node, lambda: bool(statuses), 10.0):
-                print('no status reply')
+            if not spin_until(node, lambda: first('command_parser') is not None, 10.0):
+                print('the parser did not answer')
                 return 1
-            reply = statuses[0]
+            reply = first('command_parser')
             values = status_values(reply)
-            ok = reply.level == DiagnosticStatus.OK
-            print(f'{"accepted" if ok else "rejected"}: {reply.message} '
-                  + (f'(verb {values["verb"]}, noun {values["noun"]})' if ok else ''))
-            if not ok:
+            if reply.level != DiagnosticStatus.OK:
+                print(f'rejected: {reply.message}')
                 return 1
-            if 'icub_sim_bridge' in names:
-                from std_msgs.msg import Bool
-                fixated = []
-                node.create_subscription(Bool, '/tracker/fixated', lambda m: fixated.append(m.data), 10)
-                t0 = time.monotonic()
-                if not spin_until(node, lambda: bool(fixated) and fixated[-1], 20.0):
-                    print(f'the tracker did not fixate the {values["noun_word"]}')
-                    return 1
-                print(f'the iCub looks at the {values["noun_word"]} ({time.monotonic() - t0:.1f} s); '
-                      'the arm motion arrives with the MTRNN controller')
-            return 0
+            print(f'accepted: verb {values["verb"]} ({values["verb_word"]}), noun {values["noun"]} '
+                  f'({values["noun_word"]}); the iCub looks at the {values["noun_word"]} and acts')
+            t0 = time.monotonic()
+            if not spin_until(node, lambda: first('mtrnn_controller') is not None, 40.0):
+                print('the controller did not finish within 40 s')
+                return 1
+            done = first('mtrnn_controller')
+            if done.level != DiagnosticStatus.OK:
+                print(f'the controller failed: {done.message}')
+                return 1
+            print(f'controller: {done.message} ({time.monotonic() - t0:.1f} s)')
+            if not spin_until(node, lambda: first('icub_sim_bridge') is not None, 20.0):
+                print('the simulator gave no verdict')
+                return 1
+            verdict = first('icub_sim_bridge')
+            result = status_values(verdict)
+            print(f'result: {verdict.message}')
+            for key in ('frames_picture', 'end_picture'):
+                if key in result:
+                    print(f'  {key.replace("_", " ")}: {result[key]}')
+            print(f'demo took {time.monotonic() - start:.1f} s')
+            return 0 if result.get('achieved') == 'true' else 1
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
