@@ -43,7 +43,7 @@ def test_controller_acts_on_a_command_and_the_arm_follows(ros_env, ros_node, tmp
     params = tmp_path / 'graph.yaml'
     params.write_text(f"""
 command_parser: {{ros__parameters: {{dictionary: 9x9}}}}
-icub_sim_bridge: {{ros__parameters: {{object: ball, location: 1}}}}
+icub_sim_bridge: {{ros__parameters: {{object: ball, location: 1, snapshot_dir: '{tmp_path / "pictures"}'}}}}
 mtrnn_controller: {{ros__parameters: {{checkpoint: '{checkpoint}', fixation_timeout: 8.0}}}}
 """)
     with Graph(params, env=ros_env, log_dir=tmp_path / 'logs') as graph:
@@ -73,4 +73,13 @@ mtrnn_controller: {{ros__parameters: {{checkpoint: '{checkpoint}', fixation_time
         errors = np.array([abs(measured[n] - p) for n, p in zip(last.joint_names, last.points[0].positions)])
         # The joints sit on the network's last targets (a few may be held off by contact with the table).
         assert np.median(errors) < 0.03 and np.mean(errors < 0.1) > 0.85, dict(zip(last.joint_names, errors))
+        # The simulator judges the action in physics once the object has settled, with pictures.
+        assert spin_until(node, lambda: any(s.name == 'icub_sim_bridge' for s in statuses), 10)
+        verdict = next(s for s in statuses if s.name == 'icub_sim_bridge')
+        values = {kv.key: kv.value for kv in verdict.values}
+        assert values['verb_word'] == 'lift' and values['noun_word'] == 'ball'
+        assert values['achieved'] in ('true', 'false') and 'raised' in values['effect']
+        assert verdict.level == (DiagnosticStatus.OK if values['achieved'] == 'true' else DiagnosticStatus.WARN)
+        for key in ('end_picture', 'frames_picture'):
+            assert open(values[key], 'rb').read(8) == b'\x89PNG\r\n\x1a\n'
         assert not graph.dead()
