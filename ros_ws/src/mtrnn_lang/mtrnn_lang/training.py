@@ -3,7 +3,8 @@
 A checkpoint holds everything to rebuild and resume: the MTRNN config, the SOM
 codec, the weights, the optimiser state, the epoch and the loss history. It is
 written atomically (temporary file, then rename); a NaN or inf loss stops
-training and leaves the last good checkpoint in place.
+training and leaves the last good checkpoint in place. The loss goes to
+RUN/train_log.csv and to TensorBoard (RUN/tensorboard: `tensorboard --logdir RUN`).
 """
 from __future__ import annotations
 
@@ -72,6 +73,27 @@ def load_checkpoint(path: Path) -> dict:
     return state
 
 
+def ship_checkpoint(src: Path, dst: Path) -> Path:
+    """A copy of a checkpoint without the optimiser state: enough to generate, a third of the size."""
+    state = torch.load(src, map_location='cpu', weights_only=True)
+    state['optimizer'] = {}
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=dst.parent, suffix='.tmp')
+    os.close(fd)
+    torch.save(state, tmp)
+    os.replace(tmp, dst)
+    return dst
+
+
+def _tensorboard(out: Path, start_epoch: int, log):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError as exc:   # tensorboard is in requirements.txt; a bare install still trains
+        log(f'no TensorBoard log ({exc}); the CSV log is written')
+        return None
+    return SummaryWriter(str(out / 'tensorboard'), purge_step=start_epoch or None)
+
+
 def codec_from_arrays(arrays: dict):
     from som_codec.codec import MODALITIES, Codec
     from som_codec.som import SOM
@@ -101,6 +123,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         writer = csv.writer(f)
         if new_csv:
             writer.writerow(['epoch', 'loss', 'loss_per_step', 'seconds'])
+        board = _tensorboard(out, start_epoch, log)
         bar = tqdm(range(start_epoch, cfg.epochs), initial=start_epoch, total=cfg.epochs, unit='epoch',
                    disable=not progress, dynamic_ncols=True)
         t0 = time.perf_counter()
@@ -114,14 +137,21 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
             history.append({'epoch': epoch + 1, 'loss': loss})
             writer.writerow([epoch + 1, f'{loss:.6f}', f'{per_step:.6f}', f'{time.perf_counter() - t0:.2f}'])
             bar.set_postfix(loss=f'{loss:.4f}', per_step=f'{per_step:.5f}')
+            if board is not None:
+                board.add_scalar('loss/kl', loss, epoch + 1)
+                board.add_scalar('loss/kl_per_step', per_step, epoch + 1)
             last = epoch + 1 == cfg.epochs
             stop = cfg.paper_stop and len(history) > 100 and history[-101]['loss'] - loss < 1e-6
             if (epoch + 1) % cfg.checkpoint_every == 0 or last or stop:
                 save_checkpoint(ckpt, model, optimizer, epoch + 1, history, codec_arrays, cfg, meta or {})
                 f.flush()
+                if board is not None:
+                    board.flush()
             if stop:
                 log(f'paper stopping rule: the loss fell by less than 1e-6 over 100 epochs (epoch {epoch + 1})')
                 break
+        if board is not None:
+            board.close()
     return history
 
 

@@ -1,6 +1,7 @@
 """The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
 import numpy as np
 import torch
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
 from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, train
@@ -81,6 +82,9 @@ def test_loss_falls_on_a_tiny_set(tmp_path):
     history = train(model, targets, tmp_path, TrainConfig(epochs=150, lr=0.03, checkpoint_every=50), {},
                     progress=False, log=lambda *_: None)
     assert history[-1]['loss'] < 0.5 * history[0]['loss'], (history[0], history[-1])
+    board = EventAccumulator(str(tmp_path / 'tensorboard'))
+    board.Reload()
+    assert [e.step for e in board.Scalars('loss/kl')] == list(range(1, 151))
     assert kl_divergence(targets, torch.log(targets)) < 1e-6  # KL of a distribution to itself
 
 

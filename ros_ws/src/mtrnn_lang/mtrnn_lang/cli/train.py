@@ -6,6 +6,7 @@ then the MTRNN with a progress bar, RUN/train_log.csv and atomic checkpoints
 continues exactly where the checkpoint stopped. --holdout keeps verb-noun
 combinations out: a paper set, or a YAML/JSON file of [verb, noun] pairs given
 by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field.
+Logs: RUN/train_log.csv and TensorBoard (`tensorboard --logdir RUN`).
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ def add_arguments(parser):
     parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
     parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
+    parser.add_argument('--ship', type=Path, metavar='PATH',
+                        help='also write the final checkpoint without optimiser state to PATH (the demo\'s)')
 
 
 def run(args) -> int:
@@ -85,4 +88,8 @@ def run(args) -> int:
     if history:
         print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}; '
               f'checkpoint {args.out / "checkpoint.pt"}')
+    if args.ship:
+        from ..training import CHECKPOINT, ship_checkpoint
+        path = ship_checkpoint(args.out / CHECKPOINT, args.ship)
+        print(f'shipped {path} ({path.stat().st_size / 1e6:.1f} MB)')
     return 0
