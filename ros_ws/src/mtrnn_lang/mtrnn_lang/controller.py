@@ -15,7 +15,7 @@ import numpy as np
 
 from som_codec import layout
 
-from .training import codec_from_arrays, load_checkpoint
+from .training import OUTPUT_DECODE, codec_from_arrays, load_checkpoint
 
 
 class MTRNNController:
@@ -63,7 +63,7 @@ class MTRNNController:
             out[a:b] = e / e.sum()
         self._x = out
         self.t += 1
-        motor = np.clip(self.codec.decode_modality(out, 'motor'), 0.0, 1.0)
+        motor = np.clip(self.codec.decode_modality(out, 'motor', OUTPUT_DECODE), 0.0, 1.0)
         return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]
 
     def plan(self, first_raw: np.ndarray, steps: int = 100) -> np.ndarray:

@@ -22,6 +22,10 @@ import torch
 from .mtrnn import MTRNN, MTRNNConfig, target_entropy
 
 CHECKPOINT = 'checkpoint.pt'
+# How network outputs are decoded through the SOMs. They are imperfect distributions, for which the
+# probability-weighted mean of the prototypes is the most robust (closed-loop RMS on held-out set 1:
+# 0.088 against 0.123 for the log-linear inverse, which is exact only on codes that encode() made).
+OUTPUT_DECODE = 'mean'
 
 
 @dataclass
@@ -30,10 +34,13 @@ class TrainConfig:
 
     epochs: int = 2000            # at most
     optimizer: str = 'adam'       # 'adam' or 'paper' (gradient descent, eta = beta = 0.7, momentum 0.9)
-    lr: float = 3e-3              # Adam's learning rate
+    lr: float = 1e-2              # Adam's learning rate at the start ...
+    lr_halflife: float = 100.0    # ... halved every this many epochs (0 = constant) ...
+    lr_min: float = 1e-3          # ... down to this
     paper_lr: float = 0.7         # the paper's eta and beta, applied to the loss per step
     momentum: float = 0.9
-    batch: int = 0                # sequences per update; 0 = all (full batch, the paper's BPTT)
+    batch: int = 48               # sequences per update; 0 = all (full batch, as the paper)
+    clip_norm: float = 50.0       # gradient norm clipped to this (0 = off); BPTT has rare huge gradients
     paper_stop: bool = False      # stop when the loss falls by less than 1e-6 over 100 epochs
     checkpoint_every: int = 25    # epochs
     seed: int = 0
@@ -47,6 +54,13 @@ def make_optimizer(model: MTRNN, cfg: TrainConfig, steps_per_sequence: int) -> t
         # learning rate per step of the sequence is eta / T.
         return torch.optim.SGD(model.parameters(), lr=cfg.paper_lr / steps_per_sequence, momentum=cfg.momentum)
     raise ValueError(f"optimizer must be 'adam' or 'paper', not {cfg.optimizer!r}")
+
+
+def learning_rate(cfg: TrainConfig, epoch: int) -> float:
+    """Adam's learning rate in ``epoch`` (0-based): a function of the epoch alone, so resuming is exact."""
+    if not cfg.lr_halflife:
+        return cfg.lr
+    return max(cfg.lr_min, cfg.lr * 0.5 ** (epoch / cfg.lr_halflife))
 
 
 def save_checkpoint(path: Path, model: MTRNN, optimizer, epoch: int, history: list, codec_arrays: dict,
@@ -140,6 +154,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
             if board is not None:
                 board.add_scalar('loss/kl', loss, epoch + 1)
                 board.add_scalar('loss/kl_per_step', per_step, epoch + 1)
+                board.add_scalar('learning_rate', optimizer.param_groups[0]['lr'], epoch + 1)
             last = epoch + 1 == cfg.epochs
             stop = cfg.paper_stop and len(history) > 100 and history[-101]['loss'] - loss < 1e-6
             if (epoch + 1) % cfg.checkpoint_every == 0 or last or stop:
@@ -163,6 +178,9 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
     entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
     order = torch.randperm(n, generator=torch.Generator().manual_seed(cfg.seed * 100003 + epoch)) \
         if batch < n else torch.arange(n)
+    if cfg.optimizer == 'adam':
+        for group in optimizer.param_groups:
+            group['lr'] = learning_rate(cfg, epoch)
     total = 0.0
     for start in range(0, n, batch):
         idx = order[start:start + batch]
@@ -170,12 +188,14 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
         part = targets if batch >= n else targets[idx]   # the full batch needs no copy
         _, loss = model(part, sequence_ids=idx, entropy=entropy[idx] if batch < n else entropy)
         loss.backward()
+        if cfg.clip_norm:
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.clip_norm)
         optimizer.step()
         total += loss.item() * len(idx)
     return total / n
 
 
-def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray) -> np.ndarray:
+def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray, method: str = OUTPUT_DECODE) -> np.ndarray:
     """Per-step RMS (T,) of closed-loop generation from step 0 against ``steps`` (N, T, 43), joints only.
 
     Normalised units, over the 41 joint dimensions (vision and motor), decoded through the SOMs.
@@ -183,6 +203,6 @@ def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray) -> np.ndarray:
     codes = torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32))
     gen = model.generate(codes, steps.shape[1]).numpy().astype(np.float64)
     # Joints cannot leave their limits: decoded values are clipped to [0, 1], as the controller does.
-    decoded = np.clip(codec.decode(gen.reshape(-1, gen.shape[-1])).reshape(steps.shape), 0.0, 1.0)
+    decoded = np.clip(codec.decode(gen.reshape(-1, gen.shape[-1]), method).reshape(steps.shape), 0.0, 1.0)
     err = (decoded[..., 2:] - steps[..., 2:]) ** 2
     return np.sqrt(err.mean(axis=(0, 2)))

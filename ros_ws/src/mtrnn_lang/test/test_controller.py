@@ -4,7 +4,7 @@ import torch
 
 from mtrnn_lang.controller import MTRNNController
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
-from mtrnn_lang.training import TrainConfig, make_optimizer, save_checkpoint
+from mtrnn_lang.training import OUTPUT_DECODE, TrainConfig, make_optimizer, save_checkpoint
 from som_codec import layout
 from som_codec.codec import Codec, CodecConfig
 
@@ -27,7 +27,7 @@ def test_controller_steps_match_torch_generation(tmp_path):
     assert plan.shape == (14, 35)
     code = codec.encode(np.clip(layout.normalise(first), 0, 1))
     gen = model.generate(torch.from_numpy(code.astype(np.float32))[None], 15)[0].numpy().astype(np.float64)
-    motor = np.clip(codec.decode_modality(gen[1:], 'motor'), 0, 1)
+    motor = np.clip(codec.decode_modality(gen[1:], 'motor', OUTPUT_DECODE), 0, 1)
     lo, hi = layout.limits()
     sl = layout.MODALITIES['motor']
     np.testing.assert_allclose(plan, motor * (hi[sl] - lo[sl]) + lo[sl], atol=1e-4)

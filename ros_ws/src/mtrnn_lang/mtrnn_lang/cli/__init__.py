@@ -7,6 +7,7 @@ module has a one-line docstring (its help), ``add_arguments(parser)`` and
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from importlib.metadata import entry_points
 
@@ -36,6 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     localhost_only()
+    # OpenMP threads that spin while they wait make PyTorch up to 25x slower when another process
+    # (the simulator, a second training) holds a core; sleeping waiters cost nothing measurable.
+    os.environ.setdefault('OMP_WAIT_POLICY', 'PASSIVE')
     args = build_parser().parse_args(argv)
     try:
         return int(args._run(args) or 0)

@@ -18,6 +18,8 @@ PAPER = {'set1': (0.0052, (0.0064, 0.0042, 0.0033, 0.0031, 0.0024)),
 def add_arguments(parser):
     parser.add_argument('--run', type=Path, required=True, help='a `mtrnn-lang train --out` folder')
     parser.add_argument('--data', type=Path, required=True, help='the recorded demonstrations')
+    parser.add_argument('--decode', choices=['mean', 'loglinear'], default=None,
+                        help='how network outputs are decoded through the SOMs (default: mean, as the controller)')
 
 
 def run(args) -> int:
@@ -25,7 +27,8 @@ def run(args) -> int:
 
     from .. import dictionary, holdout
     from ..dataset import load
-    from ..training import CHECKPOINT, closed_loop_rms, codec_from_arrays, load_checkpoint
+    from ..training import CHECKPOINT, OUTPUT_DECODE, closed_loop_rms, codec_from_arrays, load_checkpoint
+    method = args.decode or OUTPUT_DECODE
 
     info = json.loads((args.run / 'run.json').read_text())
     state = load_checkpoint(args.run / CHECKPOINT)
@@ -38,7 +41,7 @@ def run(args) -> int:
     for name, part in (('held-out', te), ('trained', tr)):
         if not len(part):
             continue
-        rms = closed_loop_rms(model, codec, part.steps.astype(np.float64))
+        rms = closed_loop_rms(model, codec, part.steps.astype(np.float64), method)
         ranges = [float(rms[i:i + 20].mean()) for i in range(0, 100, 20)]
         results[name] = {'all': float(rms.mean()), 'ranges': ranges}
         print(f'{name:9s} closed-loop RMS {rms.mean():.4f}   steps 1-20 .. 81-100: '
@@ -50,12 +53,12 @@ def run(args) -> int:
     out = args.run / 'eval'
     out.mkdir(exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))
-    plot_sequences(model, codec, te if len(te) else tr, out / 'trajectories.png')
+    plot_sequences(model, codec, te if len(te) else tr, out / 'trajectories.png', method)
     print(f'plots and numbers in {out}')
     return 0
 
 
-def plot_sequences(model, codec, part, path, count: int = 3) -> None:
+def plot_sequences(model, codec, part, path, method: str, count: int = 3) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -65,7 +68,7 @@ def plot_sequences(model, codec, part, path, count: int = 3) -> None:
     from som_codec.layout import STEP
     steps = part.steps[:count].astype(np.float64)
     gen = model.generate(torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32)), steps.shape[1]).numpy()
-    decoded = np.clip(codec.decode(gen.astype(np.float64)), 0.0, 1.0)
+    decoded = np.clip(codec.decode(gen.astype(np.float64), method), 0.0, 1.0)
     fig, axes = plt.subplots(1, len(steps), figsize=(5 * len(steps), 3.2), squeeze=False)
     for k, ax in enumerate(axes[0]):
         moving = np.argsort(-steps[k].std(0))[:6]
