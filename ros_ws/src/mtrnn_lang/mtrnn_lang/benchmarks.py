@@ -129,15 +129,16 @@ def som_figures() -> list[Figure]:
 def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> list[Figure]:
     """mtrnn.epoch_vs_matmul_floor and mtrnn.controller_step_ms, at the paper's network size.
 
-    One training epoch (forward and BPTT over ``sequences`` x ``steps``, full batch)
-    against this machine's fp32 matmul floor for the same FLOPs: the three
-    (batch x N) @ (N x N) products per step (forward, and the input and weight
+    One training epoch as `mtrnn-lang train` runs it (forward and BPTT over
+    ``sequences`` x ``steps`` in minibatches of TrainConfig.batch, Adam) against
+    this machine's fp32 matmul floor for the same FLOPs: per minibatch and step
+    the three (batch x N) @ (N x N) products (forward, and the input and weight
     gradients), timed back to back in the same run.
     """
     import numpy as np
     import torch
 
-    from .mtrnn import MTRNN, MTRNNConfig
+    from .mtrnn import MTRNN, MTRNNConfig, target_entropy
     from .training import TrainConfig, make_optimizer, train_epoch
 
     cfg = MTRNNConfig()
@@ -146,18 +147,22 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> l
     targets = torch.softmax(torch.randn(sequences, steps, cfg.n_io, generator=gen), -1)
     tcfg = TrainConfig()
     opt = make_optimizer(model, tcfg, steps - 1)
-    from .mtrnn import target_entropy
     entropy = target_entropy(targets[:, 1:])      # computed once per training run, as train() does
     train_epoch(model, opt, targets[:8], tcfg, 0)  # warm-up
     epoch = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)) for _ in range(repeats))
     n = cfg.size
-    a, w, g = torch.randn(sequences, n), torch.randn(n, n), torch.randn(sequences, n)
+    batch = tcfg.batch or sequences
+    sizes = [min(batch, sequences - start) for start in range(0, sequences, batch)]
+    w = torch.randn(n, n)
+    operands = {b: (torch.randn(b, n), torch.randn(b, n)) for b in set(sizes)}
 
     def floor_run():
-        for _ in range(steps - 1):
-            a @ w.T          # forward
-            g @ w            # gradient to the inputs
-            g.T @ a          # gradient to the weights
+        for b in sizes:
+            a, g = operands[b]
+            for _ in range(steps - 1):
+                a @ w.T          # forward
+                g @ w            # gradient to the inputs
+                g.T @ a          # gradient to the weights
     floor = min(_timed(floor_run) for _ in range(repeats))
     # Controller: one network step and a motor decode, as the node does every 50 ms.
     from som_codec.codec import Codec
@@ -179,8 +184,8 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> l
             ctrl.step()
         step_ms = (time.perf_counter() - t0) / 50 * 1000
     return [Figure('mtrnn.epoch_vs_matmul_floor', epoch / floor, 'x floor', '<= 1.5',
-                   f'epoch {epoch:.2f} s vs matmul floor {floor:.2f} s; {sequences} x {steps} steps, '
-                   f'IO {cfg.n_io} + Cf {cfg.n_fast} + Cs {cfg.n_slow}'),
+                   f'epoch {epoch:.2f} s vs matmul floor {floor:.2f} s; {sequences} x {steps} steps in '
+                   f'batches of {batch}, IO {cfg.n_io} + Cf {cfg.n_fast} + Cs {cfg.n_slow}'),
             Figure('mtrnn.controller_step_ms', step_ms, 'ms', '<= 1', 'network step + motor SOM decode')]
 
 

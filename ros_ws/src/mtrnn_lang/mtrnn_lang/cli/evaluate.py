@@ -4,6 +4,9 @@ Each sequence is generated from its first step only (command, head, torso and
 arm posture) for 100 steps, decoded through the SOMs and compared with the
 demonstration, in normalised units over the 41 joints: all steps and per 20
 steps. Saves plots of generated against demonstrated trajectories in RUN/eval.
+With --physics the network also acts in the simulator: every held-out (or
+every) combination at each of the six locations, scored by the verb success
+criteria, with success rates per verb and per noun.
 """
 from __future__ import annotations
 
@@ -18,6 +21,8 @@ PAPER = {'set1': (0.0052, (0.0064, 0.0042, 0.0033, 0.0031, 0.0024)),
 def add_arguments(parser):
     parser.add_argument('--run', type=Path, required=True, help='a `mtrnn-lang train --out` folder')
     parser.add_argument('--data', type=Path, required=True, help='the recorded demonstrations')
+    parser.add_argument('--physics', choices=['none', 'held-out', 'all'], default='none',
+                        help='also perform these combinations in the simulator at every location (default: none)')
     parser.add_argument('--decode', choices=['mean', 'loglinear'], default=None,
                         help='how network outputs are decoded through the SOMs (default: mean, as the controller)')
 
@@ -53,9 +58,29 @@ def run(args) -> int:
     out = args.run / 'eval'
     out.mkdir(exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))
+    if args.physics != 'none':
+        physics_report(args.run / CHECKPOINT, te if args.physics == 'held-out' else ds, d, out / 'physics.json')
     plot_sequences(model, codec, te if len(te) else tr, out / 'trajectories.png', method)
     print(f'plots and numbers in {out}')
     return 0
+
+
+def physics_report(checkpoint, part, d, path) -> None:
+    from collections import defaultdict
+
+    from ..physics import success_rates
+    pairs = sorted(set(zip(part.verbs, part.nouns)))
+    print(f'performing {len(pairs)} combinations at 6 locations in the simulator ...')
+    outcomes = success_rates(checkpoint, pairs, d)
+    by = {'verb': defaultdict(list), 'noun': defaultdict(list)}
+    for o in outcomes:
+        by['verb'][o.verb].append(o.achieved)
+        by['noun'][o.noun].append(o.achieved)
+    total = sum(o.achieved for o in outcomes)
+    print(f'physics: {total}/{len(outcomes)} = {100 * total / len(outcomes):.1f}% achieved their verb\'s effect')
+    for key, groups in by.items():
+        print(f'  by {key}: ' + ', '.join(f'{k} {sum(v)}/{len(v)}' for k, v in sorted(groups.items())))
+    path.write_text(json.dumps([o.__dict__ for o in outcomes], indent=2))
 
 
 def plot_sequences(model, codec, part, path, method: str, count: int = 3) -> None:

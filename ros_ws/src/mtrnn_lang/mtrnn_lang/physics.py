@@ -1,0 +1,72 @@
+"""Trained networks acting in physics: the controller drives the simulated iCub, the verb criteria score it.
+
+The same sequence as the graph (tracker fixates the object, the joint state is
+the first step, 99 generated targets at one per 50 ms control tick, then the
+object settles and effects.achieved judges), run in-process so that every
+combination at every location takes a fraction of a second instead of the
+graph's real time. No rclpy.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from icub_sim_bridge import objects
+from icub_sim_bridge.demonstrator import TRACKER_EVERY, Demonstrator
+from icub_sim_bridge.effects import Trace, achieved, acting_side, observe
+from icub_sim_bridge.simulator import ICubSim
+
+from som_codec import layout
+
+from .controller import MTRNNController
+from .dictionary import Dictionary
+
+STEPS = 100
+SETTLE_TICKS = 10   # as the bridge: the object settles before it is judged
+
+
+@dataclass
+class Outcome:
+    verb: str
+    noun: str
+    location: int
+    achieved: bool
+    effect: str
+
+
+def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrator, dictionary: Dictionary,
+            verb: str, noun: str, location: int, seed: int = 0) -> Outcome:
+    """Reset the scene, fixate ``noun``, let the network act for 100 steps, and judge the effect."""
+    sim.reset(noun, location, seed)
+    demonstrator.fixate(noun)
+    tracker = demonstrator.tracker
+    pos, _ = sim.object_pose(noun)
+    side = acting_side(pos[1])
+    trace = Trace(object_start=pos)
+    controller.start(np.concatenate([[dictionary.verbs[verb], dictionary.nouns[noun]], sim.joint_positions()]))
+    for t in range(STEPS - 1 + SETTLE_TICKS):
+        if t < STEPS - 1:
+            sim.set_targets(dict(zip(layout.MOTOR, controller.step().tolist())))
+        if t % TRACKER_EVERY == 0:
+            tracker.update()
+        sim.step(1)
+        observe(sim, trace, noun, side)
+    trace.held = sim.held_object(side) == noun
+    ok, why = achieved(verb, trace)
+    return Outcome(verb, noun, location, bool(ok), why)
+
+
+def success_rates(checkpoint, pairs, dictionary: Dictionary, locations=None, progress: bool = True,
+                  seed: int = 0) -> list[Outcome]:
+    """Every (verb, noun) pair at every location, performed by the checkpoint's network."""
+    from tqdm import tqdm
+
+    locations = range(len(objects.LOCATIONS)) if locations is None else locations
+    jobs = [(v, n, loc) for v, n in pairs for loc in locations]
+    controller = MTRNNController(checkpoint)
+    outcomes = []
+    with ICubSim() as sim:
+        demonstrator = Demonstrator(sim)
+        for verb, noun, loc in tqdm(jobs, unit='action', disable=not progress, dynamic_ncols=True):
+            outcomes.append(perform(controller, sim, demonstrator, dictionary, verb, noun, loc, seed))
+    return outcomes

@@ -1,0 +1,28 @@
+"""A network acting in physics, in-process: the same sequence as the graph, judged by the verb criteria."""
+import numpy as np
+
+from mtrnn_lang import dictionary
+from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
+from mtrnn_lang.physics import success_rates
+from mtrnn_lang.training import TrainConfig, make_optimizer, save_checkpoint
+from som_codec.codec import Codec, CodecConfig
+
+
+def test_every_pair_at_every_location_is_performed_and_judged(tmp_path):
+    cfg = CodecConfig()
+    for m in ('language', 'vision', 'motor'):
+        getattr(cfg, m).epochs = 2
+    codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 30, 43)), cfg, log=None)
+    model = MTRNN(MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=8, n_slow=4))
+    arrays = {}
+    for m, s in codec.soms.items():
+        arrays.update(s.arrays(f'{m}/'))
+    path = tmp_path / 'checkpoint.pt'
+    save_checkpoint(path, model, make_optimizer(model, TrainConfig(), 10), 0, [], arrays, TrainConfig(), {})
+    outcomes = success_rates(path, [('push', 'cup'), ('lift', 'ball')], dictionary.load('9x9'),
+                             locations=[1, 4], progress=False)
+    assert [(o.verb, o.noun, o.location) for o in outcomes] == [
+        ('push', 'cup', 1), ('push', 'cup', 4), ('lift', 'ball', 1), ('lift', 'ball', 4)]
+    # An untrained network does not lift the ball; the verdict says what was measured.
+    assert all(not o.achieved for o in outcomes if o.verb == 'lift')
+    assert all('cm' in o.effect for o in outcomes)
