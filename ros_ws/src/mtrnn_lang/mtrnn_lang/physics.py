@@ -46,7 +46,7 @@ def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrato
     controller.start(np.concatenate([[dictionary.verbs[verb], dictionary.nouns[noun]], sim.joint_positions()]))
     for t in range(STEPS - 1 + SETTLE_TICKS):
         if t < STEPS - 1:
-            sim.set_targets(dict(zip(layout.MOTOR, controller.step().tolist())))
+            sim.set_targets(dict(zip(layout.MOTOR, controller.step(sim.joint_positions()).tolist())))
         if t % TRACKER_EVERY == 0:
             tracker.update()
         sim.step(1)
@@ -57,13 +57,16 @@ def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrato
 
 
 def success_rates(checkpoint, pairs, dictionary: Dictionary, locations=None, progress: bool = True,
-                  seed: int = 0) -> list[Outcome]:
-    """Every (verb, noun) pair at every location, performed by the checkpoint's network."""
+                  seed: int = 0, feedback: bool = False) -> list[Outcome]:
+    """Every (verb, noun) pair at every location, performed by the checkpoint's network.
+
+    ``feedback``: measured joint states feed back into the network (the controller node's option).
+    """
     from tqdm import tqdm
 
     locations = range(len(objects.LOCATIONS)) if locations is None else locations
     jobs = [(v, n, loc) for v, n in pairs for loc in locations]
-    controller = MTRNNController(checkpoint)
+    controller = MTRNNController(checkpoint, feedback=feedback)
     outcomes = []
     with ICubSim() as sim:
         demonstrator = Demonstrator(sim)

@@ -22,10 +22,12 @@ import torch
 from .mtrnn import MTRNN, MTRNNConfig, target_entropy
 
 CHECKPOINT = 'checkpoint.pt'
-# How network outputs are decoded through the SOMs. They are imperfect distributions, for which the
-# probability-weighted mean of the prototypes is the most robust (closed-loop RMS on held-out set 1:
-# 0.088 against 0.123 for the log-linear inverse, which is exact only on codes that encode() made).
-OUTPUT_DECODE = 'mean'
+# How network outputs are decoded through the SOMs: the log-linear inverse (exact on codes that
+# encode() made). The probability-weighted mean of the prototypes has a smaller RMS on imperfect
+# outputs, but it is biased towards the map's centre: replaying even perfect codes decoded that way,
+# the iCub no longer lifts or pushes (0 of 6 lift/push demonstrations against 6 of 6), and a network
+# after 300 epochs achieved 0 of 24 actions with it against 6 of 24 with the log-linear inverse.
+OUTPUT_DECODE = 'loglinear'
 
 
 @dataclass
@@ -74,7 +76,8 @@ def save_checkpoint(path: Path, model: MTRNN, optimizer, epoch: int, history: li
     os.replace(tmp, path)
 
 
-def load_checkpoint(path: Path) -> dict:
+def load_checkpoint(path: str | Path) -> dict:
+    path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f'{path}: no checkpoint; train one with `mtrnn-lang train`')
     state = torch.load(path, map_location='cpu', weights_only=True)

@@ -24,7 +24,7 @@ def add_arguments(parser):
     parser.add_argument('--physics', choices=['none', 'held-out', 'all'], default='none',
                         help='also perform these combinations in the simulator at every location (default: none)')
     parser.add_argument('--decode', choices=['mean', 'loglinear'], default=None,
-                        help='how network outputs are decoded through the SOMs (default: mean, as the controller)')
+                        help='how network outputs are decoded through the SOMs (default: loglinear, as the controller)')
 
 
 def run(args) -> int:
