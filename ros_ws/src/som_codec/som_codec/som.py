@@ -149,6 +149,7 @@ class SOM:
         flat_p = p.reshape(-1, self.units)
         flat_mean = mean.reshape(-1, self.dim)
         out = np.empty_like(flat_mean)
+        lows, highs = flat_mean.copy(), flat_mean.copy()   # range of the units each fit used
         T = self.temperature
         k = min(top, self.units)
         for i, (pi, mi) in enumerate(zip(flat_p, flat_mean)):
@@ -166,13 +167,20 @@ class SOM:
             M = np.vstack([sw * A, np.hstack([math.sqrt(lam) * np.eye(self.dim), np.zeros((self.dim, 1))])])
             b = np.concatenate([sw[:, 0] * y, math.sqrt(lam) * mi])
             out[i] = np.linalg.lstsq(M, b, rcond=None)[0][:-1]
+            lows[i], highs[i] = W.min(0), W.max(0)
         # A distribution no value encodes to (an imperfect network output) can put the fit anywhere:
         # of the fit, the weighted mean and the best unit's prototype, keep the one whose own code
         # is closest to p (KL). For a code that encode() made, that is the fit, exactly.
-        best = out
         best_kl = _kl_rows(flat_p, self.encode(out))
         if best_kl.max() < 1e-6:   # every row is a code that encode() made: the fit is exact
             return out.reshape(mean.shape)
+        # The value lies among the units that carry its probability; an imperfect distribution can
+        # put the fit far outside them, so an inexact fit is kept within their range, widened by half.
+        span = highs - lows
+        inexact = (best_kl >= 1e-6)[:, None]
+        out = np.where(inexact, np.clip(out, lows - 0.5 * span, highs + 0.5 * span), out)
+        best = out
+        best_kl = np.where(inexact[:, 0], _kl_rows(flat_p, self.encode(out)), best_kl)
         bmu = self.weights[flat_p.argmax(-1)]
         for alt in (flat_mean, bmu):
             kl = _kl_rows(flat_p, self.encode(alt))
