@@ -43,7 +43,7 @@ colcon: setup
 # The final weights, without optimiser state, become the demo's shipped checkpoint.
 DEMO_CHECKPOINT := ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt
 train: setup
-	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --epochs 600 \
+	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --epochs 1200 \
 		--ship $(DEMO_CHECKPOINT) $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
 

@@ -10,7 +10,7 @@ pytestmark = pytest.mark.graph
 
 def test_demo_runs_the_graph_and_reports_the_verdict_with_pictures(ros_env, tmp_path):
     assert SHIPPED.exists(), f'{SHIPPED} is missing: `make train` writes it'
-    r = mtrnn_lang('demo', 'lift the ball', '--out', str(tmp_path), env=ros_env, timeout=120)
+    r = mtrnn_lang('demo', 'lift the ball', '--out', str(tmp_path), '--require-success', env=ros_env, timeout=120)
     assert r.returncode in (0, 1), r.stdout + r.stderr
     assert 'accepted: verb 0.8 (lift), noun 0.2 (ball)' in r.stdout, r.stdout
     verdict = next(line for line in r.stdout.splitlines() if line.startswith('result: '))

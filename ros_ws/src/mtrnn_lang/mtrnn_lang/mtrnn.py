@@ -73,15 +73,20 @@ class MTRNN(nn.Module):
         mask = torch.ones(n, n)
         mask[:io, io + f:] = 0   # no Cs -> IO
         mask[io + f:, :io] = 0   # no IO -> Cs
-        self.register_buffer('mask', mask)
+        self.register_buffer('mask', mask, persistent=False)   # rebuilt from the config, not saved
         tau = torch.cat([torch.full((io,), cfg.tau_io), torch.full((f,), cfg.tau_fast),
                          torch.full((cfg.n_slow,), cfg.tau_slow)])
-        self.register_buffer('inv_tau', 1.0 / tau)
+        self.register_buffer('inv_tau', 1.0 / tau, persistent=False)
         bounds, start = [], 0
         for g in cfg.io_groups:
             bounds.append((start, start + g))
             start += g
         self.groups = bounds
+
+    def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
+        # Checkpoints written before mask and inv_tau were derived from the config still hold them.
+        state_dict = {k: v for k, v in state_dict.items() if k not in ('mask', 'inv_tau')}
+        return super().load_state_dict(state_dict, strict=strict, assign=assign)
 
     # -- pieces ------------------------------------------------------------------------------------
     def log_softmax_groups(self, u_io: torch.Tensor) -> torch.Tensor:

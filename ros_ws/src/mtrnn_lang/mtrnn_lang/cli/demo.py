@@ -6,7 +6,8 @@ shipped with the package, which `make train` reproduces), sends the command,
 waits while the tracker fixates the object and the network moves the arm, and
 prints the simulator's verdict on the verb's success criterion. Pictures of the
 motion (a frame strip) and of the end state go to --out. Exit status 0 when the
-effect was achieved, 1 when it was not or something failed.
+action was performed and judged (1 with --require-success if the effect was
+not achieved), 1 when something failed.
 """
 from __future__ import annotations
 
@@ -24,6 +25,8 @@ def add_arguments(parser):
                         help='RUN/checkpoint.pt from `mtrnn-lang train` (default: the shipped demo checkpoint)')
     parser.add_argument('--out', type=Path, default=Path('out/demo'), help='pictures, logs and the graph params')
     parser.add_argument('--gui', action='store_true', help='open the pybullet window')
+    parser.add_argument('--require-success', action='store_true',
+                        help="exit 1 when the verb's effect was not achieved (for scripts)")
 
 
 def run(args) -> int:
@@ -105,7 +108,7 @@ def run(args) -> int:
                 if key in result:
                     print(f'  {key.replace("_", " ")}: {result[key]}')
             print(f'demo took {time.monotonic() - start:.1f} s')
-            return 0 if result.get('achieved') == 'true' else 1
+            return 1 if args.require_success and result.get('achieved') != 'true' else 0
         finally:
             node.destroy_node()
             rclpy.try_shutdown()
