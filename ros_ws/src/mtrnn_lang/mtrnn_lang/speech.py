@@ -1,0 +1,316 @@
+"""Offline speech recognition of verb-noun commands (pocketsphinx, bundled US English model).
+
+Plain logic, no ROS: the speech node and `mtrnn-lang listen` are thin adapters.
+
+Recognition is constrained by a JSGF grammar generated from the dictionary
+(fillers, verb, fillers, noun, fillers), so a word added to
+``data/dictionary.yaml`` is heard without further work. An utterance becomes a
+command only when it passes three checks, each with its own reason:
+
+1. there is speech: a phone loop (any sequence of English phones) finds at
+   least ``MIN_SPEECH_S`` of it, and the audio is not digital silence;
+2. the grammar explains the speech: few of the frames the phone loop calls
+   speech are left to silence or noise by the grammar's best path;
+3. confidence: the grammar path's acoustic score per speech frame, compared
+   with the free phone loop's over the same audio (a likelihood ratio, the
+   classic garbage-model test), mapped to [0, 1] and held to a threshold.
+"""
+from __future__ import annotations
+
+import math
+import os
+import re
+import wave
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .dictionary import Dictionary
+
+RATE = 16000                # Hz, what the acoustic model expects
+FRAME = RATE // 100         # samples per 10 ms recogniser frame
+MIN_SPEECH_S = 0.2          # less speech than this is "no speech"
+SILENCE_RMS = 30.0          # int16 RMS of the loudest 10 ms below which audio is silence (-61 dBFS)
+ACTIVE_RMS = 4500.0         # level the loud part of an utterance is normalised to
+MAX_UNEXPLAINED = 0.4       # fraction of speech frames the grammar may leave to silence
+# confidence = logistic((ratio - CONF_CENTRE) / CONF_SCALE); ratio in log-likelihood units per speech frame
+CONF_CENTRE = -3.5
+CONF_SCALE = 3.0
+DEFAULT_THRESHOLD = 0.5     # = a grammar path CONF_CENTRE per speech frame from the phone loop's
+# Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
+SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
+# The phone set of the bundled model (CMUdict's 39 phones); the phone loop uses one pseudo-word per phone.
+PHONES = ('AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N NG OW OY P R S SH T TH UH UW '
+          'V W Y Z ZH').split()
+
+
+class AudioError(ValueError):
+    """The audio file cannot be read; the message says what to do."""
+
+
+@dataclass(frozen=True)
+class Recognition:
+    """What was heard in one utterance; ``text`` is None when no command was recognised."""
+
+    text: str | None        # the command as heard, e.g. "push the cup", or None
+    confidence: float       # 0..1; 0 when nothing grammatical was heard
+    reason: str             # why it was accepted or rejected, for users and /command_status
+    heard: str = ''         # best grammar hypothesis even when rejected ('' if none)
+    speech_s: float = 0.0   # seconds of speech found
+    margin: float = -math.inf  # grammar minus phone-loop acoustic log-likelihood per speech frame
+    unexplained: float = 1.0   # fraction of speech frames the grammar left to silence
+
+    @property
+    def accepted(self) -> bool:
+        return self.text is not None
+
+
+# ---------------------------------------------------------------------------- audio
+
+def load_wav(path: str | Path) -> np.ndarray:
+    """Read a PCM WAV file (8/16/24/32-bit, any rate, any channels) as 16 kHz mono int16."""
+    try:
+        with wave.open(str(path), 'rb') as w:
+            channels, width, rate, n = w.getnchannels(), w.getsampwidth(), w.getframerate(), w.getnframes()
+            data = w.readframes(n)
+    except FileNotFoundError as exc:
+        raise AudioError(f'{path}: no such file') from exc
+    except (wave.Error, EOFError, OSError) as exc:
+        raise AudioError(f'{path}: not a PCM WAV file ({exc}); convert it with '
+                         f'`sox {path} -r 16000 -c 1 -b 16 out.wav`') from exc
+    return to_model_audio(_pcm_to_float(data, width), rate, channels)
+
+
+def _pcm_to_float(data: bytes, width: int) -> np.ndarray:
+    if width == 1:   # unsigned 8-bit
+        return (np.frombuffer(data, np.uint8).astype(np.float64) - 128.0) * 256.0
+    if width == 2:
+        return np.frombuffer(data, '<i2').astype(np.float64)
+    if width == 3:
+        b = np.frombuffer(data, np.uint8).reshape(-1, 3).astype(np.int32)
+        v = b[:, 0] | (b[:, 1] << 8) | (b[:, 2] << 16)
+        return np.where(v >= 1 << 23, v - (1 << 24), v).astype(np.float64) / 256.0
+    if width == 4:
+        return np.frombuffer(data, '<i4').astype(np.float64) / 65536.0
+    raise AudioError(f'{width * 8}-bit samples are not supported')
+
+
+def to_model_audio(samples: np.ndarray, rate: int, channels: int = 1) -> np.ndarray:
+    """Interleaved samples (int16 scale) at ``rate`` -> 16 kHz mono int16: channels averaged, resampled."""
+    x = np.asarray(samples, dtype=np.float64)
+    if channels > 1:
+        x = x[:len(x) // channels * channels].reshape(-1, channels).mean(axis=1)
+    if rate != RATE and len(x):
+        x = resample(x, rate, RATE)
+    return np.clip(np.round(x), -32768, 32767).astype(np.int16)
+
+
+def resample(x: np.ndarray, rate_in: int, rate_out: int) -> np.ndarray:
+    """Band-limited resampling by FFT (ideal low-pass at the lower Nyquist frequency)."""
+    n_out = max(1, int(round(len(x) * rate_out / rate_in)))
+    spectrum = np.fft.rfft(x)
+    keep = min(len(spectrum), n_out // 2 + 1)
+    out = np.zeros(n_out // 2 + 1, dtype=complex)
+    out[:keep] = spectrum[:keep]
+    return np.fft.irfft(out, n_out) * (n_out / len(x))
+
+
+def frame_rms(x: np.ndarray) -> np.ndarray:
+    """RMS of each 10 ms frame, int16 units."""
+    n = len(x) // FRAME
+    if n == 0:
+        return np.zeros(1)
+    f = x[:n * FRAME].astype(np.float64).reshape(n, FRAME)
+    return np.sqrt((f ** 2).mean(axis=1))
+
+
+def normalise(x: np.ndarray) -> np.ndarray:
+    """Scale so the loud part (frames within 30 dB of the loudest) has RMS ``ACTIVE_RMS``.
+
+    The acoustic model's scores depend on level; a quiet or loud recording is
+    brought to the level its training speech had.
+    """
+    rms = frame_rms(x)
+    active = rms[rms >= rms.max() * 10 ** (-30 / 20)]
+    level = math.sqrt(float((active ** 2).mean())) if len(active) else 0.0
+    if level <= 0:
+        return x
+    return np.clip(x.astype(np.float64) * (ACTIVE_RMS / level), -32767, 32767).astype(np.int16)
+
+
+# ---------------------------------------------------------------------------- grammar
+
+def jsgf_grammar(d: Dictionary) -> str:
+    """The JSGF grammar of spoken verb-noun commands, from the dictionary.
+
+    ``[please] [the] <verb> [the] <noun> [please]``: every verb and noun with its
+    synonyms, and of the dictionary's fillers only ``SPOKEN_FILLERS``. Each extra
+    optional word is one more way to explain noise or a non-command as a command;
+    with all of them, 26 of 40 non-command sentences were heard as commands.
+    """
+    verbs = sorted({*d.verbs, *(s for s, w in d.synonyms.items() if w in d.verbs)})
+    nouns = sorted({*d.nouns, *(s for s, w in d.synonyms.items() if w in d.nouns)})
+    polite = [w for w in SPOKEN_FILLERS['polite'] if w in d.fillers]
+    article = [w for w in SPOKEN_FILLERS['article'] if w in d.fillers]
+    pre = post = f'[{" | ".join(polite)}] ' if polite else ''
+    art = f'[{" | ".join(article)}] ' if article else ''
+    lines = ['#JSGF V1.0;', f'grammar {re.sub(r"[^A-Za-z0-9_]", "_", "commands_" + d.name)};',
+             f'public <command> = {pre}{art}<verb> {art}<noun> {post}'.rstrip() + ';',
+             '<verb> = ' + ' | '.join(verbs) + ';',
+             '<noun> = ' + ' | '.join(nouns) + ';']
+    return '\n'.join(lines) + '\n'
+
+
+def _phone_loop_grammar() -> str:
+    return ('#JSGF V1.0;\ngrammar phones;\npublic <speech> = <phone>+;\n<phone> = '
+            + ' | '.join(f'ph_{p.lower()}' for p in PHONES) + ';\n')
+
+
+@lru_cache(maxsize=1)
+def _cmudict() -> dict[str, list[str]]:
+    import pocketsphinx
+    prons: dict[str, list[str]] = {}
+    path = Path(pocketsphinx.get_model_path()) / 'en-us' / 'cmudict-en-us.dict'
+    with open(path, encoding='utf-8') as f:
+        for line in f:
+            word, _, phones = line.partition(' ')
+            prons.setdefault(re.sub(r'\(\d+\)$', '', word), []).append(phones.split('#')[0].strip())
+    return prons
+
+
+def pronunciation(word: str) -> str | None:
+    """Phones of a single word: CMUdict's, else the fewest CMUdict words it splits into ("icub" = i + cub)."""
+    prons = _cmudict()
+    if word in prons:
+        return prons[word][0]
+    best: list[str] | None = None
+    for i in range(1, len(word)):        # two or three known pieces
+        head, tail = word[:i], word[i:]
+        if head not in prons:
+            continue
+        if tail in prons:
+            parts = [head, tail]
+        else:
+            parts = next(([head, tail[:j], tail[j:]] for j in range(1, len(tail))
+                          if tail[:j] in prons and tail[j:] in prons), None)
+        if parts and (best is None or len(parts) < len(best)):
+            best = parts
+    return ' '.join(prons[p][0] for p in best) if best else None
+
+
+def missing_words(d: Dictionary) -> list[str]:
+    """Words of the dictionary the recogniser has no pronunciation for."""
+    return sorted({w for phrase in d.vocabulary() for w in phrase.split() if pronunciation(w) is None})
+
+
+# ---------------------------------------------------------------------------- recogniser
+
+class Recognizer:
+    """Recognises one utterance at a time against the dictionary's grammar."""
+
+    def __init__(self, dictionary: Dictionary, threshold: float = DEFAULT_THRESHOLD):
+        import pocketsphinx
+
+        self.dictionary = dictionary
+        self.threshold = threshold
+        missing = missing_words(dictionary)
+        if missing:
+            raise ValueError(f'no pronunciation for {missing}: CMUdict lacks them and they do not split into '
+                             f'known words; spell them as separate words in the dictionary')
+        # bestpath off: the lattice pass truncates FSG hypotheses; topn 16: more Gaussians, better scores.
+        self.decoder = pocketsphinx.Decoder(lm=None, bestpath=False, topn=16, loglevel='FATAL',
+                                            logfn=os.devnull)
+        known = _cmudict()
+        extra = [(w, pronunciation(w)) for phrase in dictionary.vocabulary() for w in phrase.split()
+                 if w not in known]
+        extra += [(f'ph_{p.lower()}', p) for p in PHONES]
+        for i, (word, phones) in enumerate(extra):
+            self.decoder.add_word(word, phones, i == len(extra) - 1)
+        self.grammar = jsgf_grammar(dictionary)
+        self.decoder.add_jsgf_string('command', self.grammar)
+        self.decoder.add_jsgf_string('phones', _phone_loop_grammar())
+        self._logmath = self.decoder.get_logmath()
+
+    def recognise_file(self, path: str | Path) -> Recognition:
+        return self.recognise(load_wav(path))
+
+    def recognise(self, samples: np.ndarray) -> Recognition:
+        """One utterance, 16 kHz mono int16 (see ``to_model_audio``)."""
+        x = np.asarray(samples, dtype=np.int16)
+        if len(x) < FRAME * 10 or frame_rms(x).max() < SILENCE_RMS:
+            return Recognition(None, 0.0, 'silence: no sound above -60 dBFS')
+        x = normalise(x)
+        _, phone_score, phone_segs = self._decode('phones', x)
+        speech = np.zeros(len(x) // FRAME + 2, bool)
+        for word, start, end in phone_segs:
+            if word.startswith('ph_'):
+                speech[start:end + 1] = True
+        speech_frames = int(speech.sum())
+        speech_s = speech_frames / 100
+        if speech_frames < MIN_SPEECH_S * 100:
+            return Recognition(None, 0.0, f'no speech: {speech_s:.2f} s of speech-like sound', speech_s=speech_s)
+        text, score, segs = self._decode('command', x)
+        if not text:
+            return Recognition(None, 0.0, 'not a command: the speech fits no verb-noun command', speech_s=speech_s)
+        quiet = np.zeros_like(speech)
+        for word, start, end in segs:
+            if word.startswith(('<', '[', '+')):
+                quiet[start:end + 1] = True
+        unexplained = float((speech & quiet).sum()) / speech_frames
+        ratio = (score - phone_score) / speech_frames
+        confidence = 1.0 / (1.0 + math.exp(-(ratio - CONF_CENTRE) / CONF_SCALE))
+        facts = dict(heard=text, speech_s=speech_s, margin=ratio, unexplained=unexplained)
+        if unexplained > MAX_UNEXPLAINED:
+            return Recognition(None, confidence, f'not a command: heard {text!r} but {unexplained:.0%} of the '
+                                                 f'speech is outside the grammar', **facts)
+        if confidence < self.threshold:
+            return Recognition(None, confidence, f'low confidence {confidence:.2f} < {self.threshold:.2f} '
+                                                 f'for {text!r}', **facts)
+        return Recognition(text, confidence, f'heard {text!r} (confidence {confidence:.2f})', **facts)
+
+    def _decode(self, search: str, x: np.ndarray) -> tuple[str, float, list[tuple[str, int, int]]]:
+        d = self.decoder
+        d.activate_search(search)
+        d.start_utt()
+        d.process_raw(x.tobytes(), full_utt=True)
+        d.end_utt()
+        hyp = d.hyp()
+        if hyp is None or not hyp.hypstr:
+            return '', -math.inf, []
+        # The path score (acoustic and grammar, normalised per frame by the search) comes back as a
+        # probability in pocketsphinx's log domain; take the log again.
+        score = self._logmath.log(hyp.score) if hyp.score > 0 else -1e12
+        return hyp.hypstr, float(score), [(s.word, s.start_frame, s.end_frame) for s in d.seg()]
+
+
+# ---------------------------------------------------------------------------- microphone
+
+def utterances(chunks, threshold_db: float = 12.0, hangover_s: float = 0.6, max_s: float = 8.0):
+    """Split a stream of 16 kHz int16 chunks into utterances by energy over the noise floor.
+
+    Yields each utterance (with 0.2 s before and after) once it is followed by
+    ``hangover_s`` of quiet, or reaches ``max_s``.
+    """
+    floor = None
+    active: list[np.ndarray] = []
+    pre: list[np.ndarray] = []
+    quiet = 0
+    for chunk in chunks:
+        for f in np.array_split(chunk, max(1, len(chunk) // FRAME)):
+            level = float(np.sqrt((f.astype(np.float64) ** 2).mean())) + 1.0
+            floor = level if floor is None else min(max(floor, 1.0) * 1.002, level) if not active else floor
+            loud = level > max(floor, SILENCE_RMS) * 10 ** (threshold_db / 20)
+            if active:
+                active.append(f)
+                quiet = 0 if loud else quiet + 1
+                if quiet * FRAME >= hangover_s * RATE or sum(map(len, active)) >= max_s * RATE:
+                    yield np.concatenate(active)
+                    active, pre, quiet = [], [], 0
+            elif loud:
+                active = pre + [f]
+            else:
+                pre = (pre + [f])[-20:]
+    if active:
+        yield np.concatenate(active)
