@@ -7,9 +7,17 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup test demo bench record train colcon clean
+.PHONY: setup audio-tools test demo bench record train colcon clean
 
-setup: $(STAMP)
+setup: $(STAMP) audio-tools
+
+# espeak-ng (test and benchmark voices) and sox (microphone capture) are Debian packages:
+# installed when missing and apt is usable (root); otherwise the speech tests say why they skip.
+audio-tools:
+	@command -v espeak-ng >/dev/null && command -v sox >/dev/null || \
+	  { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq espeak-ng sox >/dev/null) ; } || \
+	  echo 'warning: espeak-ng/sox not installed (need root and apt-get); speech tests will skip'
 
 # Re-runs only when a dependency file changed; a second `make setup` does nothing.
 $(STAMP): requirements.txt requirements-nodeps.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
@@ -18,7 +26,7 @@ $(STAMP): requirements.txt requirements-nodeps.txt $(foreach p,$(PACKAGES),$(p)/
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -r requirements-nodeps.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PACKAGES),-e $(p))
-	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, mtrnn_lang, som_codec, icub_sim_bridge; from icub_sim_bridge.model import pycub_dir; pycub_dir()'
+	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, pocketsphinx, mtrnn_lang, som_codec, icub_sim_bridge; from icub_sim_bridge.model import pycub_dir; pycub_dir()'
 	touch $(STAMP)
 
 test: setup

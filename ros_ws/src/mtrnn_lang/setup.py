@@ -14,7 +14,7 @@ setup(
         (f'share/{PACKAGE}/config', ['mtrnn_lang/config/graph.yaml']),
     ],
     install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags', 'mcap', 'tqdm', 'matplotlib', 'som_codec',
-                      'icub_sim_bridge'],
+                      'icub_sim_bridge', 'pocketsphinx'],
     zip_safe=True,
     maintainer='mtrnn-lang maintainers',
     maintainer_email='maintainers@mtrnn-lang.invalid',
@@ -27,6 +27,7 @@ setup(
             'command_parser = mtrnn_lang.parser_node:main',
             'recorder = mtrnn_lang.recorder_node:main',
             'mtrnn_controller = mtrnn_lang.controller_node:main',
+            'speech = mtrnn_lang.speech_node:main',
         ],
         # One CLI verb per module (ros2cli style); other packages add their own.
         'mtrnn_lang.commands': [
@@ -39,12 +40,14 @@ setup(
             'som = mtrnn_lang.cli.som',
             'train = mtrnn_lang.cli.train',
             'evaluate = mtrnn_lang.cli.evaluate',
+            'listen = mtrnn_lang.cli.listen',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [
             'command_parser = mtrnn_lang.parser_node',
             'recorder = mtrnn_lang.recorder_node',
             'mtrnn_controller = mtrnn_lang.controller_node',
+            'speech = mtrnn_lang.speech_node',
         ],
         # Benchmark figures: a callable returning a list of bench.Figure.
         'mtrnn_lang.bench': [
@@ -52,6 +55,7 @@ setup(
             'record = mtrnn_lang.benchmarks:record_figures',
             'som = mtrnn_lang.benchmarks:som_figures',
             'mtrnn = mtrnn_lang.benchmarks:mtrnn_figures',
+            'speech = mtrnn_lang.benchmarks_speech:speech_figures',
         ],
     },
 )

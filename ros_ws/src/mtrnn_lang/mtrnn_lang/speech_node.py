@@ -1,0 +1,131 @@
+"""speech node: audio (WAV file or microphone) -> /command (String), or a rejection on /command_status.
+
+A WAV file is recognised at start (parameter ``wav_file``), whenever that
+parameter is set (`ros2 param set /speech wav_file cmd.wav`, a SetParameters
+service call) and for each path published on ``~/wav`` (std_msgs/String). With
+``microphone: true`` it listens continuously through ``capture_command``; no
+capture device is a log line, and the node keeps serving files.
+"""
+from __future__ import annotations
+
+import shlex
+import subprocess
+import threading
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
+from icub_sim_bridge.node_main import spin
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from . import dictionary, speech
+from .status import TOPIC as STATUS_TOPIC
+from .status import make_status
+
+CAPTURE = 'sox -q -d -t raw -r 16000 -c 1 -b 16 -e signed-integer -'
+
+
+def capture_devices() -> list[str]:
+    """ALSA capture devices ('cardC-devD'), from /proc/asound/pcm; empty when there are none."""
+    try:
+        lines = Path('/proc/asound/pcm').read_text().splitlines()
+    except OSError:
+        return []
+    return [line.split(':')[0].strip() for line in lines if 'capture' in line]
+
+
+class SpeechNode(Node):
+    """Recognises utterances and publishes confident ones as commands."""
+
+    def __init__(self):
+        super().__init__('speech')
+        name = self.declare_parameter('dictionary', '9x9').value
+        path = self.declare_parameter('dictionary_file', '').value
+        threshold = float(self.declare_parameter('confidence_threshold', speech.DEFAULT_THRESHOLD).value)
+        if not 0.0 <= threshold <= 1.0:
+            raise ValueError(f'confidence_threshold {threshold} must lie in [0, 1]')
+        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold)
+        self.command_pub = self.create_publisher(String, '/command', 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
+        self.create_subscription(String, '~/wav', lambda msg: self.recognise_file(msg.data), 10)
+        self._lock = threading.Lock()
+        wav = self.declare_parameter('wav_file', '').value
+        self.add_post_set_parameters_callback(self._on_parameters)
+        self.get_logger().info(f'listening for the {name} dictionary (confidence threshold {threshold:.2f}); '
+                               f'WAV paths on {self.resolve_topic_name("~/wav")} or parameter wav_file')
+        if wav:
+            self.recognise_file(wav)
+        self._capture = None
+        if self.declare_parameter('microphone', False).value:
+            self._start_microphone(self.declare_parameter('capture_command', CAPTURE).value)
+
+    def _on_parameters(self, params) -> None:
+        for p in params:
+            if p.name == 'wav_file' and p.value:
+                self.recognise_file(p.value)
+
+    def recognise_file(self, path: str) -> None:
+        try:
+            audio = speech.load_wav(path)
+        except speech.AudioError as exc:
+            self.get_logger().error(str(exc))
+            self._reject(f'cannot read audio: {exc}', file=path)
+            return
+        self.handle(self.recognise(audio), file=path)
+
+    def recognise(self, audio: np.ndarray) -> speech.Recognition:
+        with self._lock:  # one decoder, used from the executor and the microphone thread
+            return self.recognizer.recognise(audio)
+
+    def handle(self, result: speech.Recognition, **where) -> None:
+        if result.accepted:
+            self.get_logger().info(f'{result.reason}; publishing on /command')
+            self.command_pub.publish(String(data=result.text))
+        else:
+            self.get_logger().warning(f'no command: {result.reason}')
+            self._reject(result.reason, heard=result.heard, confidence=f'{result.confidence:.2f}', **where)
+
+    def _reject(self, message: str, **values) -> None:
+        self.status_pub.publish(make_status(self.get_name(), False, message, **values))
+
+    def _start_microphone(self, command: str) -> None:
+        if command == CAPTURE and not capture_devices():
+            self.get_logger().warning('microphone: no capture device (/proc/asound/pcm lists none); '
+                                      'recognising WAV files only')
+            return
+        try:
+            self._capture = subprocess.Popen(shlex.split(command), stdout=subprocess.PIPE,
+                                             stderr=subprocess.DEVNULL)
+        except OSError as exc:
+            self.get_logger().warning(f'microphone: cannot start {command!r} ({exc}); recognising WAV files only')
+            return
+        self.get_logger().info(f'microphone: listening through {command!r}')
+        threading.Thread(target=self._listen, daemon=True).start()
+
+    def _listen(self) -> None:
+        stream = self._capture.stdout
+        for utterance in speech.utterances(_until_empty(stream)):
+            self.handle(self.recognise(utterance), source='microphone')
+        self.get_logger().info('microphone: capture ended')
+
+    def destroy_node(self):
+        if self._capture is not None and self._capture.poll() is None:
+            self._capture.terminate()
+        return super().destroy_node()
+
+
+def _until_empty(stream, size: int = 3200):
+    while True:
+        data = stream.read(size)
+        if not data:
+            return
+        yield np.frombuffer(data[:len(data) // 2 * 2], np.int16)
+
+
+def main(args=None):
+    spin(SpeechNode, args)
+
+
+if __name__ == '__main__':
+    main()
