@@ -7,8 +7,9 @@ Recognition is constrained by a JSGF grammar generated from the dictionary
 ``data/dictionary.yaml`` is heard without further work. An utterance becomes a
 command only when it passes three checks, each with its own reason:
 
-1. there is speech: a phone loop (any sequence of English phones) finds at
-   least ``MIN_SPEECH_S`` of it, and the audio is not digital silence;
+1. there is speech: the audio is not silent, its level rises and falls as
+   syllables do (a tone or steady noise does not), and a phone loop (any
+   sequence of English phones) finds at least ``MIN_SPEECH_S`` of it;
 2. the grammar explains the speech: few of the frames the phone loop calls
    speech are left to silence or noise by the grammar's best path;
 3. confidence: the grammar path's acoustic score per speech frame, compared
@@ -34,6 +35,8 @@ FRAME = RATE // 100         # samples per 10 ms recogniser frame
 MIN_SPEECH_S = 0.2          # less speech than this is "no speech"
 SILENCE_RMS = 30.0          # int16 RMS of the loudest 10 ms below which audio is silence (-61 dBFS)
 ACTIVE_RMS = 4500.0         # level the loud part of an utterance is normalised to
+MIN_SWING_DB = 3.0          # speech's frame level varies (std over loud frames) more than a tone's
+DITHER = 1.0               # LSB, each of the two uniform components of the dither
 MAX_UNEXPLAINED = 0.4       # fraction of speech frames the grammar may leave to silence
 # confidence = logistic((ratio - CONF_CENTRE) / CONF_SCALE); ratio in log-likelihood units per speech frame
 CONF_CENTRE = -3.5
@@ -137,7 +140,12 @@ def normalise(x: np.ndarray) -> np.ndarray:
     level = math.sqrt(float((active ** 2).mean())) if len(active) else 0.0
     if level <= 0:
         return x
-    return np.clip(x.astype(np.float64) * (ACTIVE_RMS / level), -32767, 32767).astype(np.int16)
+    y = x.astype(np.float64) * (ACTIVE_RMS / level)
+    # Dither (triangular, 1 LSB): digitally silent frames otherwise have log energy -inf, far from
+    # anything the model was trained on. Seeded, so a result does not vary between runs.
+    rng = np.random.default_rng(len(x))
+    y += rng.uniform(-DITHER, DITHER, len(y)) + rng.uniform(-DITHER, DITHER, len(y))
+    return np.clip(np.round(y), -32767, 32767).astype(np.int16)
 
 
 # ---------------------------------------------------------------------------- grammar
@@ -232,6 +240,9 @@ class Recognizer:
         self.decoder.add_jsgf_string('command', self.grammar)
         self.decoder.add_jsgf_string('phones', _phone_loop_grammar())
         self._logmath = self.decoder.get_logmath()
+        # Cepstral mean at the start of every utterance: otherwise the decoder carries it over from the
+        # last one and a result depends on what was heard before.
+        self._cmn = os.environ.get('MTRNN_CMN') or self.decoder.get_cmn()
 
     def recognise_file(self, path: str | Path) -> Recognition:
         return self.recognise(load_wav(path))
@@ -241,6 +252,11 @@ class Recognizer:
         x = np.asarray(samples, dtype=np.int16)
         if len(x) < FRAME * 10 or frame_rms(x).max() < SILENCE_RMS:
             return Recognition(None, 0.0, 'silence: no sound above -60 dBFS')
+        level = 20 * np.log10(frame_rms(x) + 1.0)
+        swing = float(level[level > level.max() - 30].std())
+        if swing < MIN_SWING_DB:
+            return Recognition(None, 0.0, f'not speech: a steady sound (level varies by {swing:.1f} dB; '
+                                          f'speech rises and falls with its syllables)')
         x = normalise(x)
         _, phone_score, phone_segs = self._decode('phones', x)
         speech = np.zeros(len(x) // FRAME + 2, bool)
@@ -273,6 +289,7 @@ class Recognizer:
     def _decode(self, search: str, x: np.ndarray) -> tuple[str, float, list[tuple[str, int, int]]]:
         d = self.decoder
         d.activate_search(search)
+        d.set_cmn(self._cmn)
         d.start_utt()
         d.process_raw(x.tobytes(), full_utt=True)
         d.end_utt()
