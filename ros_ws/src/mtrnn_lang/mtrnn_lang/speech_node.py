@@ -72,13 +72,13 @@ class SpeechNode(Node):
             self.get_logger().error(str(exc))
             self._reject(f'cannot read audio: {exc}', file=path)
             return
-        self.handle(self.recognise(audio), file=path)
+        self.publish_result(self.recognise(audio), file=path)
 
     def recognise(self, audio: np.ndarray) -> speech.Recognition:
         with self._lock:  # one decoder, used from the executor and the microphone thread
             return self.recognizer.recognise(audio)
 
-    def handle(self, result: speech.Recognition, **where) -> None:
+    def publish_result(self, result: speech.Recognition, **where) -> None:
         if result.accepted:
             self.get_logger().info(f'{result.reason}; publishing on /command')
             self.command_pub.publish(String(data=result.text))
@@ -106,7 +106,7 @@ class SpeechNode(Node):
     def _listen(self) -> None:
         stream = self._capture.stdout
         for utterance in speech.utterances(_until_empty(stream)):
-            self.handle(self.recognise(utterance), source='microphone')
+            self.publish_result(self.recognise(utterance), source='microphone')
         self.get_logger().info('microphone: capture ended')
 
     def destroy_node(self):

@@ -1,0 +1,110 @@
+"""Speech recognition without ROS: audio conversion, the dictionary's grammar, recognition and rejection.
+
+Audio is spoken by espeak-ng in the test; `make setup` installs it (Debian package, as root).
+"""
+import shutil
+import wave
+
+import numpy as np
+import pytest
+from mtrnn_lang import dictionary, speech
+from mtrnn_lang.benchmarks_speech import noise_clips, speak
+from mtrnn_lang.command_parser import CommandParser
+
+needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
+                                  reason='espeak-ng not installed: `make setup` installs it as root '
+                                         '(apt-get install espeak-ng sox); no apt here')
+
+
+@pytest.fixture(scope='module')
+def recognizer():
+    return speech.Recognizer(dictionary.load('9x9'))
+
+
+def write_wav(path, samples, rate, channels=1, width=2):
+    x = np.asarray(samples, dtype=np.float64)
+    if channels > 1:
+        x = np.repeat(x[:, None], channels, axis=1).ravel()
+    if width == 1:
+        data = (np.clip(x / 256 + 128, 0, 255)).astype(np.uint8).tobytes()
+    else:
+        data = np.clip(x, -32768, 32767).astype('<i2').tobytes()
+    with wave.open(str(path), 'wb') as w:
+        w.setnchannels(channels)
+        w.setsampwidth(width)
+        w.setframerate(rate)
+        w.writeframes(data)
+    return path
+
+
+def test_grammar_comes_from_the_dictionary(tmp_path):
+    g = speech.jsgf_grammar(dictionary.load('9x9'))
+    for phrase in ('slide left', 'pick up', 'tractor', 'spiky ball', 'cubes'):
+        assert phrase in g
+    mine = tmp_path / 'dictionary.yaml'
+    mine.write_text(dictionary.DEFAULT_FILE.read_text().replace('spiky: 0.8', 'spiky: 0.8\n      banana: 0.9'))
+    assert 'banana' in speech.jsgf_grammar(dictionary.load('9x9', mine))
+    assert speech.pronunciation('icub')  # not in CMUdict: i + cub
+    assert speech.missing_words(dictionary.load('9x9')) == []
+
+
+def test_resampling_and_channels_are_converted(tmp_path):
+    for rate, channels, width in ((44100, 2, 2), (8000, 1, 1), (16000, 1, 2), (22050, 3, 2)):
+        x = 10000 * np.sin(2 * np.pi * 440 * np.arange(rate) / rate)
+        y = speech.load_wav(write_wav(tmp_path / f'{rate}_{channels}.wav', x, rate, channels, width))
+        assert y.dtype == np.int16 and len(y) == pytest.approx(16000, abs=2)
+        spectrum = np.abs(np.fft.rfft(y.astype(float)))
+        assert np.argmax(spectrum) == pytest.approx(440, abs=2)  # 1 Hz bins: the tone is still 440 Hz
+        assert np.abs(y).max() == pytest.approx(10000, rel=0.05)
+
+
+def test_unreadable_audio_says_what_to_do(tmp_path):
+    bad = tmp_path / 'bad.wav'
+    bad.write_bytes(b'not a wav file at all')
+    with pytest.raises(speech.AudioError, match='convert it with'):
+        speech.load_wav(bad)
+    with pytest.raises(speech.AudioError, match='no such file'):
+        speech.load_wav(tmp_path / 'missing.wav')
+
+
+@needs_espeak
+@pytest.mark.parametrize('text, voice, speed', [
+    ('push the cup', 'en-us', 160), ('slide left the tractor', 'en-us', 200),
+    ('lift the ball', 'en-us', 160), ('grasp the spiky', 'en-us', 175), ('touch the bus', 'en-us', 140)])
+def test_recognises_spoken_commands(recognizer, text, voice, speed):
+    result = recognizer.recognise(speech.to_model_audio(*speak(text, voice, speed)))
+    assert result.accepted, result.reason
+    assert result.text == text and result.confidence >= recognizer.threshold
+
+
+@needs_espeak
+def test_stereo_48k_file_is_recognised(recognizer, tmp_path):
+    x, rate = speak('pull the car')
+    y = speech.resample(x.astype(float), rate, 48000)
+    path = write_wav(tmp_path / 'stereo.wav', y, 48000, channels=2)
+    result = recognizer.recognise_file(path)
+    assert result.accepted and result.text == 'pull the car', result.reason
+
+
+@needs_espeak
+def test_silence_noise_and_non_speech_give_no_command(recognizer):
+    for name, clip in noise_clips(seconds=1.5).items():
+        result = recognizer.recognise(clip)
+        assert not result.accepted, f'{name} heard as {result.text!r}'
+        assert result.reason
+    for text in ('what time is it', 'open the door', 'thank you very much'):
+        result = recognizer.recognise(speech.to_model_audio(*speak(text)))
+        assert not result.accepted, f'{text!r} heard as {result.text!r}'
+    assert 'silence' in recognizer.recognise(np.zeros(16000, np.int16)).reason
+
+
+@needs_espeak
+def test_stream_splits_into_utterances(recognizer):
+    quiet = np.random.default_rng(0).normal(0, 20, 16000).astype(np.int16)
+    a = speech.to_model_audio(*speak('push the cup'))
+    b = speech.to_model_audio(*speak('lift the ball'))
+    stream = np.concatenate([quiet, a, quiet, b, quiet])
+    chunks = np.array_split(stream, len(stream) // 3200)
+    parse = CommandParser(recognizer.dictionary).parse
+    heard = [parse(recognizer.recognise(u).text) for u in speech.utterances(chunks)]
+    assert [(p.verb_word, p.noun_word) for p in heard] == [('push', 'cup'), ('lift', 'ball')]
