@@ -15,6 +15,9 @@ icub_sim_bridge:
     tracker_rate_hz: 10.0
     camera_rate_hz: 0.0      # > 0 publishes /camera/image_raw
     visual: box              # box (fast) or mesh (the iCub's own meshes, slower camera)
+# Spoken commands (offline pocketsphinx, grammar from the dictionary) -> /command; uncomment to hear them:
+# speech:
+#   ros__parameters: {wav_file: '', microphone: true, confidence_threshold: 0.5, dictionary: 9x9, dictionary_file: ''}
 # Nodes that need a trained run join the graph when you have one (`mtrnn-lang train --out runs/set1`):
 # som_encoder:
 #   ros__parameters: {codec_file: runs/set1/codec.npz}      # /joint_states + /semantic_command -> /som/code
