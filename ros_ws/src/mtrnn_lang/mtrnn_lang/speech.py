@@ -307,7 +307,7 @@ class Recognizer:
 def utterances(chunks, threshold_db: float = 12.0, hangover_s: float = 0.6, max_s: float = 8.0):
     """Split a stream of 16 kHz int16 chunks into utterances by energy over the noise floor.
 
-    Yields each utterance (with 0.2 s before and after) once it is followed by
+    Yields each utterance (with 0.1 s before and after) once it is followed by
     ``hangover_s`` of quiet, or reaches ``max_s``.
     """
     floor = None
@@ -323,11 +323,12 @@ def utterances(chunks, threshold_db: float = 12.0, hangover_s: float = 0.6, max_
                 active.append(f)
                 quiet = 0 if loud else quiet + 1
                 if quiet * FRAME >= hangover_s * RATE or sum(map(len, active)) >= max_s * RATE:
-                    yield np.concatenate(active)
+                    # Keep 0.1 s of the quiet that ended it, as a recording of one command would.
+                    yield np.concatenate(active[:len(active) - max(0, quiet - 10)])
                     active, pre, quiet = [], [], 0
             elif loud:
                 active = pre + [f]
             else:
-                pre = (pre + [f])[-20:]
+                pre = (pre + [f])[-10:]
     if active:
         yield np.concatenate(active)
