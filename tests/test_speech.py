@@ -102,9 +102,13 @@ def test_silence_noise_and_non_speech_give_no_command(recognizer):
 def test_stream_splits_into_utterances(recognizer):
     quiet = np.random.default_rng(0).normal(0, 20, 16000).astype(np.int16)
     a = speech.to_model_audio(*speak('push the cup'))
-    b = speech.to_model_audio(*speak('lift the ball'))
+    b = speech.to_model_audio(*speak('slide left the tractor'))
     stream = np.concatenate([quiet, a, quiet, b, quiet])
     chunks = np.array_split(stream, len(stream) // 3200)
+    found = list(speech.utterances(chunks))
+    assert len(found) == 2
+    for utterance, spoken in zip(found, (a, b)):  # each holds its speech and little more
+        assert len(spoken) - 8000 < len(utterance) < len(spoken) + 8000
     parse = CommandParser(recognizer.dictionary).parse
-    heard = [parse(recognizer.recognise(u).text) for u in speech.utterances(chunks)]
-    assert [(p.verb_word, p.noun_word) for p in heard] == [('push', 'cup'), ('lift', 'ball')]
+    heard = [parse(recognizer.recognise(u).text) for u in found]
+    assert [(p.verb_word, p.noun_word) for p in heard] == [('push', 'cup'), ('slide left', 'tractor')]
