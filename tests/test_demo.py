@@ -13,9 +13,10 @@ def test_demo_runs_the_graph_and_reports_the_verdict_with_pictures(ros_env, tmp_
     r = mtrnn_lang('demo', 'lift the ball', '--out', str(tmp_path), '--require-success', env=ros_env, timeout=120)
     assert r.returncode in (0, 1), r.stdout + r.stderr
     assert 'accepted: verb 0.8 (lift), noun 0.2 (ball)' in r.stdout, r.stdout
-    verdict = next(line for line in r.stdout.splitlines() if line.startswith('result: '))
+    verdict = next((line for line in r.stdout.splitlines() if line.startswith('result: ')), r.stdout + r.stderr)
     assert ('lift the ball: achieved' in verdict) == (r.returncode == 0), r.stdout
     for name in ('lift_ball_end.png', 'lift_ball_frames.png'):
+        assert (tmp_path / name).exists(), r.stdout
         assert (tmp_path / name).read_bytes()[:4] == b'\x89PNG'
 
 

@@ -39,6 +39,7 @@ from .simulator import ICubSim, SimConfig
 from .tracker import ObjectTracker
 
 FRAME = 'world'
+VIEW = dict(yaw=120.0, pitch=-30.0, distance=1.05, target=(0.15, 0.0, 0.05))   # pictures of judged actions
 
 
 @dataclass
@@ -199,7 +200,7 @@ class BridgeNode(Node):
         act = self.action
         observe(self.sim, act.trace, act.noun, act.side)
         if self.snapshot_dir and self.sim.ticks % self.frame_every == 0:
-            act.frames.append(self.sim.snapshot(320, 240))
+            act.frames.append(self.sim.snapshot(320, 240, **VIEW))
         if act.settle is None:
             if self.sim.time - act.started > self.action_timeout:
                 self.get_logger().info(f'{act.verb} {act.noun}: no node reported the action done within '
@@ -215,9 +216,9 @@ class BridgeNode(Node):
         values = {'verb_word': act.verb, 'noun_word': act.noun, 'achieved': str(ok).lower(), 'effect': why}
         if self.snapshot_dir:
             stem = Path(self.snapshot_dir) / f'{act.verb.replace(" ", "_")}_{act.noun}'
-            end = self.sim.snapshot()
+            end = self.sim.snapshot(**VIEW)
             values['end_picture'] = str(write_png(f'{stem}_end.png', end))
-            strip = frame_strip(act.frames + [self.sim.snapshot(320, 240)])
+            strip = frame_strip(act.frames + [self.sim.snapshot(320, 240, **VIEW)])
             values['frames_picture'] = str(write_png(f'{stem}_frames.png', strip))
         message = f'{act.verb} the {act.noun}: {"achieved" if ok else "not achieved"} ({why})'
         self.status_pub.publish(DiagnosticStatus(

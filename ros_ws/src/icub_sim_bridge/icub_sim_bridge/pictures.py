@@ -28,6 +28,7 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
     with os.fdopen(fd, 'wb') as f:
         f.write(png)
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)
     return path
 

@@ -98,6 +98,7 @@ def ship_checkpoint(src: Path, dst: Path) -> Path:
     fd, tmp = tempfile.mkstemp(dir=dst.parent, suffix='.tmp')
     os.close(fd)
     torch.save(state, tmp)
+    os.chmod(tmp, 0o644)   # a package file: readable by everyone
     os.replace(tmp, dst)
     return dst
 

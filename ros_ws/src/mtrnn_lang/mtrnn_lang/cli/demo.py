@@ -67,9 +67,11 @@ def run(args) -> int:
             pub = node.create_publisher(String, '/command', 10)
             node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 50)
 
-            def up():   # every node is on the graph and hears the parser's answers
+            def up():   # every node is on the graph, and the controller hears the parser and the tracker
                 return (set(names) <= set(node.get_node_names()) and pub.get_subscription_count() > 0
-                        and node.count_subscribers(TOPIC) >= 2 and node.count_publishers(TOPIC) >= 3)
+                        and node.count_subscribers(TOPIC) >= 2 and node.count_publishers(TOPIC) >= 3
+                        and node.count_subscribers('/semantic_command') >= 1
+                        and node.count_subscribers('/tracker/fixated') >= 1)
 
             def first(source, since=0):
                 return next((s for s in statuses[since:] if s.name == source), None)
@@ -77,6 +79,7 @@ def run(args) -> int:
             if not spin_until(node, lambda: up() or graph.dead(), 120.0) or graph.dead():
                 print(f'the graph did not come up; see {args.out / "logs"}')
                 return 1
+            spin_until(node, lambda: False, 1.0)   # let discovery between the other nodes settle too
             print(f'graph up in {time.monotonic() - start:.1f} s; sending {args.text!r}')
             pub.publish(String(data=args.text))
             if not spin_until(node, lambda: first('command_parser') is not None, 10.0):
