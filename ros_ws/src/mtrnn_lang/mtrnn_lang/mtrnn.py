@@ -195,7 +195,7 @@ class BPTT(torch.autograd.Function):
             torch.sigmoid(U[t, :, io:], out=X[t, :, io:])
             torch.lerp(U[t], torch.addmm(b, X[t], wt), inv_tau, out=U[t + 1])
             for a, z in groups:
-                LP[t, :, a:z] = torch.log_softmax(U[t + 1, :, a:z], dim=-1)
+                torch.log_softmax(U[t + 1, :, a:z], -1, out=LP[t, :, a:z])
             torch.exp(LP[t], out=Y[t])
             if t + 1 < steps - 1:
                 torch.lerp(Y[t], targets[:, t + 1], r, out=X[t + 1, :, :io])
@@ -224,14 +224,15 @@ class BPTT(torch.autograd.Function):
         D = X.new_empty(steps - 1, batch, n)             # d(t) = k * g(t+1)
         g = X.new_zeros(batch, n)                        # g(t) = dL/du(t), from t = T-1 down
         g[:, :io] = loss_grad[steps - 2]
+        dx, p = torch.empty_like(g), torch.empty_like(Y[0])
         for t in range(steps - 2, -1, -1):
             d = torch.mul(g, inv_tau, out=D[t])
-            dx = d @ wm                                  # dL/dx(t)
+            torch.mm(d, wm, out=dx)                      # dL/dx(t)
             g.mul_(keep)
             g[:, io:].addcmul_(dx[:, io:], sig_grad[t])
             if t >= 1:                                   # x_io(t) = (1 - r) y(t) + r y*(t): softmax backward
                 y = Y[t - 1]
-                p = dx[:, :io] * y
+                torch.mul(dx[:, :io], y, out=p)
                 for a, z in groups:
                     p[:, a:z].addcmul_(y[:, a:z], p[:, a:z].sum(-1, keepdim=True), value=-1)
                 g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
