@@ -31,9 +31,7 @@ def checkpoint(tmp_path_factory):
     codec = Codec.fit(ds.steps, log=None)
     targets = torch.from_numpy(codec.encode(ds.steps).astype(np.float32))
     cfg = MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=16, n_slow=6)
-    arrays = {}
-    for m, s in codec.soms.items():
-        arrays.update(s.arrays(f'{m}/'))
+    arrays = codec.arrays()
     train(MTRNN(cfg), targets, root / 'run', TrainConfig(epochs=30, lr=0.01, checkpoint_every=30), arrays,
           progress=False, log=lambda *_: None)
     return root / 'run' / CHECKPOINT

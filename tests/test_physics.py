@@ -14,9 +14,7 @@ def test_every_pair_at_every_location_is_performed_and_judged(tmp_path):
         getattr(cfg, m).epochs = 2
     codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 30, 43)), cfg, log=None)
     model = MTRNN(MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=8, n_slow=4))
-    arrays = {}
-    for m, s in codec.soms.items():
-        arrays.update(s.arrays(f'{m}/'))
+    arrays = codec.arrays()
     path = tmp_path / 'checkpoint.pt'
     save_checkpoint(path, model, make_optimizer(model, TrainConfig(), 10), 0, [], arrays, TrainConfig(), {})
     outcomes = success_rates(path, [('push', 'cup'), ('lift', 'ball')], dictionary.load('9x9'),

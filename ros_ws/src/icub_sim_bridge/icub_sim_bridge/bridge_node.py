@@ -31,7 +31,7 @@ from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from . import objects
-from .effects import VERBS, Trace, achieved, acting_side, observe
+from .effects import VERBS, Trace, acting_side, judge, observe
 from .joints import INDEX, MOTOR_JOINTS
 from .node_main import spin
 from .pictures import frame_strip, write_png
@@ -211,8 +211,7 @@ class BridgeNode(Node):
             act.settle -= 1
             return
         self.action = None
-        act.trace.held = self.sim.held_object(act.side) == act.noun
-        ok, why = achieved(act.verb, act.trace)
+        ok, why = judge(self.sim, act.verb, act.noun, act.side, act.trace)
         values = {'verb_word': act.verb, 'noun_word': act.noun, 'achieved': str(ok).lower(), 'effect': why}
         if self.snapshot_dir:
             stem = Path(self.snapshot_dir) / f'{act.verb.replace(" ", "_")}_{act.noun}'

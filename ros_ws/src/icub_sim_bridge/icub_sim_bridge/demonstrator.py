@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from . import objects as obj
-from .effects import VERBS, Trace, achieved, acting_side, observe
+from .effects import VERBS, Trace, acting_side, judge, observe
 from .joints import INDEX, MOTOR_JOINTS
 from .simulator import HAND_HALF_WIDTH, PALM_DEPTH, ICubSim
 
@@ -143,8 +143,7 @@ class Demonstrator:
             observe(self.sim, trace, noun, side)
             if on_tick:
                 on_tick(t)
-        trace.held = sim.held_object(side) == noun
-        ok, why = achieved(verb, trace)
+        ok, why = judge(sim, verb, noun, side, trace)
         return Demonstration(verb, noun, location, seed, side, np.array(joints), np.array(poses),
                              np.array(seen), ok, why, fixation, trace)
 

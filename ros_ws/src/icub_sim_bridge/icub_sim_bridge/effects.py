@@ -74,6 +74,12 @@ def observe(sim, trace: Trace, noun: str, side: str) -> None:
     trace.hand_gap.append(sim.hand_gap(noun, side))
 
 
+def judge(sim, verb: str, noun: str, side: str, trace: Trace) -> tuple[bool, str]:
+    """At the end of an action: note whether ``side``'s hand holds ``noun``, then ``achieved``."""
+    trace.held = sim.held_object(side) == noun
+    return achieved(verb, trace)
+
+
 def achieved(verb: str, trace: Trace) -> tuple[bool, str]:
     """(effect achieved, a sentence saying what was measured)."""
     if verb not in VERBS:

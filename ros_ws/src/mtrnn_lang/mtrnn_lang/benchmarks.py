@@ -170,11 +170,8 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> l
     with tempfile.TemporaryDirectory() as tmp:
         codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 50, 43)), log=None)
         from .training import save_checkpoint
-        arrays = {}
-        for m, s in codec.soms.items():
-            arrays.update(s.arrays(f'{m}/'))
         path = Path(tmp) / 'checkpoint.pt'
-        save_checkpoint(path, model, opt, 0, [], arrays, tcfg, {})
+        save_checkpoint(path, model, opt, 0, [], codec.arrays(), tcfg, {})
         ctrl = MTRNNController(path)
         ctrl.start(np.full(43, 0.3))
         for _ in range(5):

@@ -183,7 +183,8 @@ class BPTT(torch.autograd.Function):
     def forward(ctx, W, b, context0, targets, mask, inv_tau, r, groups):
         batch, steps, io = targets.shape
         n = W.shape[0]
-        wt = (W * mask).T
+        wm = W * mask                                    # the masked weights, kept for backward
+        wt = wm.T
         U = targets.new_empty(steps, batch, n)           # potentials u(0..T-1)
         X = targets.new_empty(steps - 1, batch, n)       # inputs x(0..T-2)
         LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1)
@@ -201,18 +202,17 @@ class BPTT(torch.autograd.Function):
                 torch.lerp(Y[t], targets[:, t + 1], r, out=X[t + 1, :, :io])
         log_pred = LP.transpose(0, 1)
         cross = -(targets[:, 1:] * log_pred).sum() / batch
-        ctx.save_for_backward(W, mask, inv_tau, targets, X, Y)
+        ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
         ctx.r, ctx.groups = r, groups
         ctx.mark_non_differentiable(log_pred)
         return log_pred, cross
 
     @staticmethod
     def backward(ctx, _grad_log_pred, grad_cross):
-        W, mask, inv_tau, targets, X, Y = ctx.saved_tensors
+        wm, mask, inv_tau, targets, X, Y = ctx.saved_tensors
         r, groups = ctx.r, ctx.groups
         steps, batch, io = Y.shape[0] + 1, Y.shape[1], Y.shape[2]
-        n = W.shape[0]
-        wm = W * mask
+        n = wm.shape[0]
         keep = 1 - inv_tau
         # d(cross)/du_io(t) = (y(t) * group sum of y*(t) - y*(t)) / batch, for all t at once.
         target = targets[:, 1:].transpose(0, 1)

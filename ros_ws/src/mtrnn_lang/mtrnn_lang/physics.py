@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from icub_sim_bridge import objects
 from icub_sim_bridge.demonstrator import TRACKER_EVERY, Demonstrator
-from icub_sim_bridge.effects import Trace, achieved, acting_side, observe
+from icub_sim_bridge.effects import Trace, acting_side, judge, observe
 from icub_sim_bridge.simulator import ICubSim
 
 from som_codec import layout
@@ -51,8 +51,7 @@ def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrato
             tracker.update()
         sim.step(1)
         observe(sim, trace, noun, side)
-    trace.held = sim.held_object(side) == noun
-    ok, why = achieved(verb, trace)
+    ok, why = judge(sim, verb, noun, side, trace)
     return Outcome(verb, noun, location, bool(ok), why)
 
 

@@ -16,9 +16,7 @@ def test_controller_steps_match_torch_generation(tmp_path):
     codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 30, 43)), cfg, log=None)
     model = MTRNN(MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=12, n_slow=4,
                               init_range=0.5))
-    arrays = {}
-    for m, s in codec.soms.items():
-        arrays.update(s.arrays(f'{m}/'))
+    arrays = codec.arrays()
     path = tmp_path / 'checkpoint.pt'
     save_checkpoint(path, model, make_optimizer(model, TrainConfig(), 10), 0, [], arrays, TrainConfig(), {})
     ctrl = MTRNNController(path)

@@ -86,11 +86,15 @@ class Codec:
         """One modality's values from full IO codes (..., io_size), e.g. 'motor' for the controller."""
         return self.soms[modality].decode(np.asarray(codes, dtype=np.float64)[..., self.groups[modality]], method)
 
-    def save(self, path: str | Path) -> None:
-        arrays = {'format_version': np.array(1)}
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Every map's arrays, keyed '<modality>/<name>' (the .npz file's and a checkpoint's layout)."""
+        arrays = {}
         for m in MODALITIES:
             arrays.update(self.soms[m].arrays(f'{m}/'))
-        save_npz(path, arrays)
+        return arrays
+
+    def save(self, path: str | Path) -> None:
+        save_npz(path, {'format_version': np.array(1), **self.arrays()})
 
     @classmethod
     def from_parameter(cls, node) -> 'Codec':

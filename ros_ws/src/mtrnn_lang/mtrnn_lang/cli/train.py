@@ -80,10 +80,7 @@ def run(args) -> int:
     targets = torch.from_numpy(codec.encode(tr.steps).astype(np.float32))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out; optimiser {tcfg.optimizer}')
-    arrays = {}
-    for m, s in codec.soms.items():
-        arrays.update(s.arrays(f'{m}/'))
-    history = train(MTRNN(mcfg), targets, args.out, tcfg, arrays,
+    history = train(MTRNN(mcfg), targets, args.out, tcfg, codec.arrays(),
                     meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
     if history:
         print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}; '
