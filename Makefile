@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools test demo bench record train colcon clean
+.PHONY: setup audio-tools test demo bench record train paper colcon clean
 
 setup: $(STAMP) audio-tools
 
@@ -54,6 +54,10 @@ train: setup
 	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --epochs 1200 \
 		--ship $(DEMO_CHECKPOINT) $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
+
+# Every experiment of the paper (hours: many trainings, one per core, through Ray); resumes when rerun.
+paper: setup
+	$(BIN)/mtrnn-lang paper --data data/demos --out out/paper
 
 clean:
 	rm -rf ros_ws/build ros_ws/install ros_ws/log out

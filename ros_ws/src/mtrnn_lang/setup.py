@@ -41,6 +41,7 @@ setup(
             'train = mtrnn_lang.cli.train',
             'evaluate = mtrnn_lang.cli.evaluate',
             'listen = mtrnn_lang.cli.listen',
+            'paper = mtrnn_lang.cli.paper',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [

@@ -12,14 +12,16 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from som_codec import layout
 
+from .mtrnn import MTRNN
 from .training import OUTPUT_DECODE, codec_from_arrays, load_checkpoint
 
 
 class MTRNNController:
-    """One trained run (checkpoint with its SOMs), generating one action at a time."""
+    """One trained run (checkpoint with its SOMs), generating one action at a time (an MTRNN or a baseline)."""
 
     def __init__(self, checkpoint: str | Path, feedback: bool = False):
         state = load_checkpoint(Path(checkpoint))
@@ -35,13 +37,16 @@ class MTRNNController:
         """Begin an action from the 43 raw numbers of its first step (verb, noun, 41 joints in radians)."""
         code = self.codec.encode(np.clip(layout.normalise(np.asarray(first_raw, dtype=np.float64)), 0, 1))
         m = self.model
+        self._x = code
+        self.t = 0
+        if not isinstance(m, MTRNN):                          # a baseline network: torch, step by step
+            self._u = m.initial_state(1)
+            return
         # One step is a 1 x N product: numpy does it without torch's per-op overhead (same equations).
         self._wt = m.weights().detach().double().numpy().copy()
         self._b = m.b.detach().double().numpy()
         self._inv_tau = m.inv_tau.double().numpy()
         self._u = m.initial_potentials(1).detach().double().numpy()[0]
-        self._x = code
-        self.t = 0
 
     def step(self, measured_joints: np.ndarray | None = None) -> np.ndarray:
         """The next torso and arm targets (35, radians, layout.MOTOR order); advances one 50 ms step."""
@@ -53,6 +58,18 @@ class MTRNNController:
             lang = self.codec.groups['language']
             code[lang] = self._x[lang]
             self._x = code
+        if isinstance(self.model, MTRNN):
+            out = self._mtrnn_step()
+        else:
+            with torch.no_grad():
+                self._u, log_y = self.model.predict(self._u, torch.from_numpy(self._x[None].astype(np.float32)))
+            out = log_y[0].double().exp().numpy()
+        self._x = out
+        self.t += 1
+        motor = np.clip(self.codec.decode_modality(out, 'motor', OUTPUT_DECODE), 0.0, 1.0)
+        return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]
+
+    def _mtrnn_step(self) -> np.ndarray:
         io_n = self.model.config.n_io
         ctx = 1.0 / (1.0 + np.exp(-self._u[io_n:]))
         pre = np.concatenate([self._x, ctx]) @ self._wt + self._b
@@ -61,10 +78,7 @@ class MTRNNController:
         for a, b in self.model.groups:                       # softmax within each SOM group
             e = np.exp(self._u[a:b] - self._u[a:b].max())
             out[a:b] = e / e.sum()
-        self._x = out
-        self.t += 1
-        motor = np.clip(self.codec.decode_modality(out, 'motor', OUTPUT_DECODE), 0.0, 1.0)
-        return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]
+        return out
 
     def plan(self, first_raw: np.ndarray, steps: int = 100) -> np.ndarray:
         """Torso and arm targets of a whole action (steps - 1, 35), radians."""

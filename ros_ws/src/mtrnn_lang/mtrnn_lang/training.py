@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .mtrnn import MTRNN, MTRNNConfig, target_entropy
+from .mtrnn import MTRNN, target_entropy
 
 CHECKPOINT = 'checkpoint.pt'
 # How network outputs are decoded through the SOMs: the log-linear inverse (exact on codes that
@@ -81,9 +81,8 @@ def load_checkpoint(path: str | Path) -> dict:
     if not path.exists():
         raise FileNotFoundError(f'{path}: no checkpoint; train one with `mtrnn-lang train`')
     state = torch.load(path, map_location='cpu', weights_only=True)
-    cfg = dict(state['config'])
-    cfg['io_groups'] = tuple(cfg['io_groups'])
-    model = MTRNN(MTRNNConfig(**cfg))
+    from .baselines import from_config
+    model = from_config(state['config'])   # an MTRNN, or a baseline network
     model.load_state_dict(state['model'])
     state['model_obj'] = model
     state['codec_arrays'] = {k: v.numpy() for k, v in state['codec'].items()}
@@ -199,14 +198,16 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
     return total / n
 
 
-def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray, method: str = OUTPUT_DECODE) -> np.ndarray:
-    """Per-step RMS (T,) of closed-loop generation from step 0 against ``steps`` (N, T, 43), joints only.
+def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray, method: str = OUTPUT_DECODE,
+                    dims: slice = slice(2, None)) -> np.ndarray:
+    """Per-step RMS (T,) of closed-loop generation from step 0 against ``steps`` (N, T, 43).
 
-    Normalised units, over the 41 joint dimensions (vision and motor), decoded through the SOMs.
+    Normalised units, decoded through the SOMs, over ``dims`` of the 43-number step: by default
+    the 41 joints (vision and motor); layout.MODALITIES['motor'] for the motor output alone.
     """
     codes = torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32))
     gen = model.generate(codes, steps.shape[1]).numpy().astype(np.float64)
     # Joints cannot leave their limits: decoded values are clipped to [0, 1], as the controller does.
     decoded = np.clip(codec.decode(gen.reshape(-1, gen.shape[-1]), method).reshape(steps.shape), 0.0, 1.0)
-    err = (decoded[..., 2:] - steps[..., 2:]) ** 2
+    err = (decoded[..., dims] - steps[..., dims]) ** 2
     return np.sqrt(err.mean(axis=(0, 2)))

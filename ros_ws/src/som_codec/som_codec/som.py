@@ -148,26 +148,10 @@ class SOM:
             raise ValueError(f"decode method must be 'loglinear' or 'mean', not {method!r}")
         flat_p = p.reshape(-1, self.units)
         flat_mean = mean.reshape(-1, self.dim)
-        out = np.empty_like(flat_mean)
-        lows, highs = flat_mean.copy(), flat_mean.copy()   # range of the units each fit used
-        T = self.temperature
-        k = min(top, self.units)
-        for i, (pi, mi) in enumerate(zip(flat_p, flat_mean)):
-            use = np.argpartition(pi, self.units - k)[self.units - k:] if k < self.units else np.arange(self.units)
-            use = use[pi[use] > floor * pi.max()]
-            if len(use) <= 1:
-                out[i] = mi
-                continue
-            W = self.weights[use]
-            y = np.log(pi[use]) + self._sq[use] / T
-            A = np.hstack([2 * W / T, np.ones((len(W), 1))])        # unknowns: x (dim), c
-            sw = np.sqrt(pi[use] / pi[use].max())[:, None]
-            # Ridge towards the weighted mean: well-posed where the active prototypes span few directions.
-            lam = ridge * (A[:, :-1] ** 2).sum() / self.dim
-            M = np.vstack([sw * A, np.hstack([math.sqrt(lam) * np.eye(self.dim), np.zeros((self.dim, 1))])])
-            b = np.concatenate([sw[:, 0] * y, math.sqrt(lam) * mi])
-            out[i] = np.linalg.lstsq(M, b, rcond=None)[0][:-1]
-            lows[i], highs[i] = W.min(0), W.max(0)
+        out, lows, highs = flat_mean.copy(), flat_mean.copy(), flat_mean.copy()   # lows/highs: units used
+        for start in range(0, len(flat_p), 2048):                # batched, in chunks of bounded memory
+            rows = slice(start, start + 2048)
+            out[rows], lows[rows], highs[rows] = self._loglinear(flat_p[rows], flat_mean[rows], floor, ridge, top)
         # A distribution no value encodes to (an imperfect network output) can put the fit anywhere:
         # of the fit, the weighted mean and the best unit's prototype, keep the one whose own code
         # is closest to p (KL). For a code that encode() made, that is the fit, exactly.
@@ -189,6 +173,37 @@ class SOM:
             best_kl = np.minimum(kl, best_kl)
         out = best
         return out.reshape(mean.shape)
+
+    def _loglinear(self, p: np.ndarray, mean: np.ndarray, floor: float, ridge: float, top: int):
+        """The weighted, ridge-regularised log-linear fit of rows ``p`` (n, units), all rows at once.
+
+        log p_u = -|x - w_u|^2 / T + c is linear in (x, c): over the ``top`` most probable units
+        above ``floor`` times the largest, weighted by p, with a ridge towards the weighted mean.
+        Units left out get weight 0. Rows with at most one such unit keep the mean.
+        Returns the fit and the per-dimension range of the units it used.
+        """
+        n, T = len(p), self.temperature
+        k = min(top, self.units)
+        use = np.argpartition(p, self.units - k, axis=1)[:, self.units - k:] if k < self.units \
+            else np.broadcast_to(np.arange(self.units), (n, k))
+        pu = np.take_along_axis(p, use, axis=1)                                   # (n, k)
+        keep = pu > floor * p.max(1, keepdims=True)
+        W = self.weights[use]                                                     # (n, k, dim)
+        A = np.concatenate([2 * W / T, np.ones((n, k, 1))], axis=2)               # unknowns: x (dim), c
+        y = np.where(keep, np.log(np.where(keep, pu, 1.0)), 0.0) + self._sq[use] / T
+        sw = np.where(keep, np.sqrt(pu / pu.max(1, keepdims=True)), 0.0)[..., None]
+        lam = ridge * ((A[..., :-1] ** 2) * keep[..., None]).sum((1, 2)) / self.dim   # (n,)
+        ridge_rows = np.sqrt(lam)[:, None, None] * np.eye(self.dim, self.dim + 1)[None]
+        M = np.concatenate([sw * A, ridge_rows], axis=1)                          # (n, k + dim, dim + 1)
+        b = np.concatenate([sw[..., 0] * y, np.sqrt(lam)[:, None] * mean], axis=1)
+        q, r = np.linalg.qr(M)
+        fit = np.linalg.solve(r, np.einsum('nij,ni->nj', q, b)[..., None])[..., 0][:, :-1]
+        enough = keep.sum(1) > 1
+        masked = np.where(keep[..., None], W, np.nan)
+        with np.errstate(all='ignore'):
+            lows, highs = np.nanmin(masked, axis=1), np.nanmax(masked, axis=1)
+        fit = np.where(enough[:, None], fit, mean)
+        return fit, np.where(enough[:, None], lows, mean), np.where(enough[:, None], highs, mean)
 
     # -- metrics -----------------------------------------------------------------------------------
     def quantisation_error(self, x: np.ndarray) -> float:

@@ -13,9 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-PAPER = {'set1': (0.0052, (0.0064, 0.0042, 0.0033, 0.0031, 0.0024)),
-         'set2': (0.0069, (0.0082, 0.0075, 0.0069, 0.0062, 0.0052)),
-         'set3': (0.0169, (0.0240, 0.0194, 0.0150, 0.0121, 0.0101))}
+from ..paper import PAPER_RMS as PAPER
 
 
 def add_arguments(parser):

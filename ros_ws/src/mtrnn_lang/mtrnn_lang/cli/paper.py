@@ -1,0 +1,124 @@
+"""Rerun the paper's experiments and write DIR/README.md with every table beside the paper's numbers.
+
+The experiments of DESIGN.md section 6: the 12-setting x 3-trial parameter
+sweep; generalisation on held-out sets 1-3 (RMS per 20 steps, and every
+held-out combination at every location performed in physics); LSTM, GRU and
+single-timescale CTRNN baselines of the MTRNN's size; input removal (verb,
+noun, location) on the 3x3 and 9x9 sets with the weight distances; trajectory
+figures of sequences 61, 231 and 484; PCA of the context layers and the
+paper's qualitative claims, each checked with a number.
+
+The independent trainings run as Ray tasks, one core each: on this machine's
+cores by default, or on a Ray cluster with --address (DIR must then be on a
+filesystem the cluster's nodes share, and mtrnn_lang installed on them).
+Rerunning the command resumes: finished trainings are kept, half-finished ones
+continue from their last checkpoint. The full run is many hours on a laptop;
+--quick runs every experiment small (a few minutes) to check the pipeline.
+"""
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+
+def add_arguments(parser):
+    parser.add_argument('--out', type=Path, required=True, help='report folder (README.md, figures/, runs/)')
+    parser.add_argument('--data', type=Path, default=Path('data/demos'),
+                        help='a `mtrnn-lang record` folder with the 486 demonstrations (default: data/demos)')
+    parser.add_argument('--quick', action='store_true',
+                        help='every experiment on small networks, one trial, held-out set 1, a few epochs')
+    parser.add_argument('--epochs', type=int, help='epochs per training (default: 2000; --quick: 12)')
+    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
+                        help='trainings at once on this machine (default: one per core)')
+    parser.add_argument('--address', help='a running Ray cluster to use instead (e.g. auto or HOST:PORT)')
+    parser.add_argument('--only', nargs='+', metavar='EXPERIMENT',
+                        choices=['sweep', 'generalisation', 'baseline', 'removal'],
+                        help='train only these experiments\' networks (the report shows what exists)')
+    parser.add_argument('--report-only', action='store_true', help='write the report from what has finished')
+
+
+def run(args) -> int:
+    from .. import dictionary
+    from ..dataset import load
+    from ..paper import Plan, jobs
+    from ..paper_report import write_report
+
+    if not args.data.is_dir():
+        print(f'error: {args.data}: no demonstrations; record them with `mtrnn-lang record --out {args.data}`')
+        return 2
+    plan = Plan.reduced(epochs=args.epochs) if args.quick else Plan.full(args.epochs)
+    args.out.mkdir(parents=True, exist_ok=True)
+    datasets = {name: load(args.data, dictionary.load(name), quiet=True) for name in ('9x9', '3x3')}
+    if not len(datasets['9x9']) or not len(datasets['3x3']):
+        print(f'error: {args.data} lacks the 9x9 or the 3x3 combinations; record them with `mtrnn-lang record`')
+        return 2
+    if args.quick:
+        plan.locations = tuple(sorted(set(datasets['9x9'].locations)))[:1]
+    todo = jobs(plan)
+    if args.only:
+        todo = [j for j in todo if j.experiment in args.only]
+    timing_path = args.out / 'timing.json'
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
+    start = time.perf_counter()
+    results = _finished(args.out, jobs(plan))
+    pending = [j for j in todo if j.name not in results]
+    print(f'{len(todo)} trainings, {len(todo) - len(pending)} already finished; '
+          f'{len(datasets["9x9"])} + {len(datasets["3x3"])} sequences (9x9 + 3x3) from {args.data}')
+    if pending and not args.report_only:
+        failed = _run_with_ray(pending, datasets, args, plan, results)
+        if failed:
+            print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
+    this_run = time.perf_counter() - start
+    timing['runs'].append({'started': time.strftime('%Y-%m-%d %H:%M:%S'), 'seconds': this_run,
+                           'trained': len(pending) if not args.report_only else 0, 'quick': args.quick})
+    total = sum(r['seconds'] for r in timing['runs'])
+    timing_path.write_text(json.dumps(timing, indent=1))
+    path = write_report(args.out, plan, jobs(plan), results, datasets, {'total': total, 'this_run': this_run})
+    print(f'report: {path} (this run {this_run / 60:.1f} min, all runs {total / 60:.1f} min)')
+    return 0 if len(results) == len(jobs(plan)) or args.only or args.report_only else 1
+
+
+def _finished(root: Path, all_jobs) -> dict:
+    from ..paper import RESULT
+    out = {}
+    for j in all_jobs:
+        path = root / 'runs' / j.name / RESULT
+        if path.exists():
+            out[j.name] = json.loads(path.read_text())
+    return out
+
+
+def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
+    """Each training a Ray task with one CPU; results arrive as they finish. Returns the failed names."""
+    os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
+    import ray
+    from tqdm import tqdm
+
+    from ..paper import run_job
+    if args.address:
+        ray.init(address=args.address, log_to_driver=False)
+    else:   # a private local cluster on loopback only, no dashboard
+        ray.init(num_cpus=max(1, args.workers), include_dashboard=False, _node_ip_address='127.0.0.1',
+                 log_to_driver=False, configure_logging=False)
+    failed = []
+    try:
+        data_ref = ray.put(datasets)
+        task = ray.remote(num_cpus=1, max_retries=0)(run_job)
+        refs = {task.remote(j, data_ref, str(args.out.resolve()), plan): j for j in pending}
+        bar = tqdm(total=len(refs), unit='training', dynamic_ncols=True)
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1)
+            job = refs.pop(done[0])
+            try:
+                results[job.name] = ray.get(done[0])
+                bar.set_postfix_str(job.name)
+            except Exception as exc:  # noqa: BLE001 - one failed training must not lose the others
+                failed.append(job.name)
+                tqdm.write(f'{job.name} failed: {str(exc).splitlines()[-1] if str(exc) else exc!r}')
+            bar.update()
+        bar.close()
+    finally:
+        ray.shutdown()
+    return failed

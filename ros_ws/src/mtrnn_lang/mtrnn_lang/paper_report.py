@@ -1,0 +1,262 @@
+"""DIR/README.md of `mtrnn-lang paper`: every table beside the paper's numbers, and the figures as PNG.
+
+Input: the jobs' result.json files and checkpoints (paper.run_job) and the
+datasets. RMS values are closed-loop, in normalised units; the removal tables
+use the motor output alone, as the paper does.
+"""
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from . import paper
+from .paper import PAPER_REMOVAL, PAPER_RMS, PAPER_SWEEP, PAPER_WEIGHT_DISTANCE, Job, Plan, setting_name
+
+
+def _f(x, digits=4) -> str:
+    return '–' if x is None else f'{x:.{digits}f}'
+
+
+def _table(header, rows) -> list[str]:
+    lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
+    lines += ['| ' + ' | '.join(str(c) for c in row) + ' |' for row in rows]
+    return lines + ['']
+
+
+def _physics(outcomes) -> tuple[int, int]:
+    return sum(o['achieved'] for o in outcomes), len(outcomes)
+
+
+def _pct(ok, n) -> str:
+    return f'{ok}/{n} ({100 * ok / n:.0f}%)' if n else '–'
+
+
+def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, datasets: dict, wall: dict) -> Path:
+    """Write root/README.md and root/figures/*.png; returns the README's path."""
+    figures = root / 'figures'
+    figures.mkdir(exist_ok=True)
+    by = {j.name: results.get(j.name) for j in jobs}
+    md = ['# Reproduction of Zhong et al., "Sensorimotor Input as a Language Generalisation Tool"', '',
+          f'Written by `mtrnn-lang paper`{" --quick" if plan.quick else ""}. '
+          f'{len([r for r in by.values() if r])}/{len(jobs)} trainings finished; '
+          f'wall time {wall["total"] / 60:.1f} min in all ({wall["this_run"] / 60:.1f} min in the last run). '
+          f'Each network trained for {plan.epochs} epochs (Adam, `mtrnn-lang train`\'s default recipe).', '']
+    if plan.quick:
+        md += ['**Quick mode**: one trial, held-out set 1 only, context layers an eighth of the paper\'s, small '
+               'SOMs and a few epochs. It checks that every experiment runs end to end; its numbers are not a '
+               'reproduction.', '']
+    md += _sweep(plan, jobs, by)
+    md += _generalisation(plan, by)
+    md += _physics_tables(plan, by)
+    md += _removal(plan, by)
+    md += _weights(root, plan, by)
+    md += _figures(root, plan, by, datasets, figures)
+    path = root / 'README.md'
+    path.write_text('\n'.join(md) + '\n')
+    return path
+
+
+def _sweep(plan, jobs, by) -> list[str]:
+    md = ['## Experiment 1: parameter settings (every combination trained)', '',
+          'Training error per setting (tau_s, tau_f, N_Cs, N_Cf) and trial. Ours: the closed-loop RMS over the '
+          'trained sequences (the paper does not define its training error; its values are printed beside), and '
+          'the final KL loss per step.', '']
+    rows = []
+    for s in plan.settings:
+        res = [by.get(f'sweep_{setting_name(s)}_t{t}') for t in range(plan.trials)]
+        rms = [r['trained']['all'] for r in res if r]
+        loss = [r['loss_per_step'] for r in res if r]
+        trials, avg = PAPER_SWEEP[tuple(s)]
+        rows.append([setting_name(s).replace('-', ', '), ' / '.join(_f(x) for x in rms) or '–',
+                     _f(np.mean(rms)) if rms else '–', _f(np.mean(loss)) if loss else '–',
+                     ' / '.join(f'{x:.3f}' for x in trials), f'{avg:.4f}'])
+    return md + _table(['setting', 'ours: RMS per trial', 'ours: mean', 'ours: KL/step', 'paper: trials',
+                        'paper: mean'], rows)
+
+
+def _generalisation(plan, by) -> list[str]:
+    md = ['## Experiment 2: generalisation to held-out combinations', '',
+          'Closed-loop RMS (41 joints, normalised) from the first step only, on the held-out combinations '
+          '(paper table "RMS Error of the Generalisation Tests"), for the MTRNN and the baselines of about its '
+          'parameter count.', '']
+    rows = []
+    for ho in plan.sets:
+        total, ranges = PAPER_RMS[ho]
+        rows.append([ho, 'paper MTRNN', '–', _f(total), *(_f(x) for x in ranges), '–'])
+        for kind in ('mtrnn', *paper.BASELINES):
+            r = by.get(f'{kind}_9x9_{ho}')
+            if not r:
+                rows.append([ho, kind, '–', 'not run yet', '', '', '', '', '', ''])
+                continue
+            h = r['held_out']
+            rows.append([ho, kind, f'{r["parameters"]:,}', _f(h['all']), *(_f(x) for x in h['ranges']),
+                         _f(r['trained']['all'])])
+    return md + _table(['set', 'network', 'parameters', 'held-out RMS', '1-20', '21-40', '41-60', '61-80',
+                        '81-100', 'trained RMS'], rows)
+
+
+def _physics_tables(plan, by) -> list[str]:
+    md = ['## Behaviour in physics', '',
+          f'Every held-out combination at locations {", ".join(map(str, plan.locations))}, performed by the '
+          'controller in the simulator (fixate, 99 generated targets, settle) and scored by the verb\'s success '
+          'criterion (`icub_sim_bridge.effects`). The paper shows this only in a video.', '']
+    rows, per = [], {k: {'verb': defaultdict(list), 'noun': defaultdict(list)} for k in ('mtrnn', *paper.BASELINES)}
+    for ho in plan.sets:
+        row = [ho]
+        for kind in ('mtrnn', *paper.BASELINES):
+            r = by.get(f'{kind}_9x9_{ho}')
+            outcomes = (r or {}).get('physics', [])
+            row.append(_pct(*_physics(outcomes)) if r else 'not run yet')
+            for o in outcomes:
+                per[kind]['verb'][o['verb']].append(o['achieved'])
+                per[kind]['noun'][o['noun']].append(o['achieved'])
+        rows.append(row)
+    md += _table(['held-out set', 'MTRNN', 'LSTM', 'GRU', 'CTRNN'], rows)
+    for key in ('verb', 'noun'):
+        names = sorted({n for k in per for n in per[k][key]})
+        if not names:
+            continue
+        md += [f'By {key}, over all held-out sets:', '']
+        md += _table([key, 'MTRNN', 'LSTM', 'GRU', 'CTRNN'],
+                     [[n, *(_pct(sum(per[k][key][n]), len(per[k][key][n])) for k in ('mtrnn', *paper.BASELINES))]
+                      for n in names])
+    return md
+
+
+def _removal(plan, by) -> list[str]:
+    md = ['## Experiment 3: input removal', '',
+          'The verb, the noun or the object location (the six head joints) set to 0 in every step before SOM '
+          'coding. Motor output only: training error = closed-loop RMS on the trained combinations, '
+          'generalisation error = on the held-out ones. Paper values in brackets.', '']
+    for dataset, base in (('3x3', 'mtrnn_3x3_{}'), ('9x9', 'mtrnn_9x9_{}')):
+        tests = paper.TESTS[dataset] if not plan.quick else ('set1',)
+        rows = []
+        for i, ho in enumerate(tests):
+            b = by.get(base.format(ho))
+            row = [f'test {i + 1}', _f(b['held_out']['motor']['all']) if b else '–']
+            for what in paper.REMOVALS:
+                r = by.get(f'no-{what}_{dataset}_{ho}')
+                tr_p, gen_p = PAPER_REMOVAL[dataset][what][i]
+                row += [f'{_f(r["trained"]["motor"]["all"]) if r else "–"} ({tr_p})',
+                        f'{_f(r["held_out"]["motor"]["all"]) if r else "–"} ({gen_p})']
+            rows.append(row)
+        md += [f'{dataset} set:', '']
+        md += _table(['', 'nothing removed: gen.', 'w/o verb: train', 'w/o verb: gen.', 'w/o noun: train',
+                      'w/o noun: gen.', 'w/o location: train', 'w/o location: gen.'], rows)
+    return md
+
+
+def _load(root, name):
+    from .training import CHECKPOINT, codec_from_arrays, load_checkpoint
+    path = root / 'runs' / name / CHECKPOINT
+    if not path.exists():
+        return None, None
+    state = load_checkpoint(path)
+    return state['model_obj'].eval(), codec_from_arrays(state['codec_arrays'])
+
+
+def _weights(root, plan, by) -> list[str]:
+    md = ['## Weight distances to the unmodified network (3x3, test 1)', '',
+          'The paper\'s 2-norm between the weight matrix trained without an input and the one trained with '
+          'everything, same initial weights.', '']
+    base, _ = _load(root, 'mtrnn_3x3_set1')
+    rows = []
+    for what in paper.REMOVALS:
+        other, _ = _load(root, f'no-{what}_3x3_set1')
+        d = paper.weight_distance(other, base) if base is not None and other is not None else None
+        rows.append([f'without {what}', _f(d), f'{PAPER_WEIGHT_DISTANCE[what]:.4f}'])
+    return md + _table(['network', 'ours', 'paper'], rows)
+
+
+def _figures(root, plan, by, datasets, figures) -> list[str]:
+    import matplotlib
+    matplotlib.use('Agg')
+    md = ['## Figures', '']
+    ds = datasets['9x9']
+    for index in paper.FIGURE_SEQUENCES:
+        where = [i for i, k in enumerate(ds.indices) if k == index]
+        owner = next((ho for ho in plan.sets if by.get(f'mtrnn_9x9_{ho}') and
+                      (ds.verbs[where[0]], ds.nouns[where[0]]) in _held(ho, ds)), None) if where else None
+        if owner is None:
+            md += [f'- Sequence {index}: not in this data, or no finished network holds it out.', '']
+            continue
+        model, codec = _load(root, f'mtrnn_9x9_{owner}')
+        path = figures / f'sequence_{index}.png'
+        _trajectory_figure(model, codec, ds, where[0], path, f'held out in {owner}')
+        i = where[0]
+        md += [f'Sequence {index} ({ds.verbs[i]} {ds.nouns[i]}, location {ds.locations[i]}), generated by the '
+               f'network that never saw it ({owner}):', '', f'![sequence {index}](figures/{path.name})', '']
+    name = f'sweep_{setting_name(paper.DEFAULT_SETTING)}_t0'
+    if not by.get(name):
+        name = f'sweep_{setting_name(plan.settings[-1])}_t0'
+    model, codec = _load(root, name) if by.get(name) else (None, None)
+    if model is None:
+        return md + ['- PCA and claims: the all-combinations network has not finished yet.', '']
+    cf, cs = paper.context_trajectories(model, codec, ds)
+    _pca_figure(cf, cs, ds, figures / 'pca_contexts.png')
+    md += [f'PCA of the context activities of the network trained on all combinations ({name}), mean trajectory '
+           'of each group, by verb, by noun and by location (the start is marked):', '',
+           '![PCA](figures/pca_contexts.png)', '', '## The paper\'s qualitative claims', '']
+    rows = []
+    for c in paper.claims(cf, cs, ds):
+        rows.append([c['claim'], c['measure'], _claim_value(c['value']), 'held' if c['held'] else 'not held'])
+    return md + _table(['claim', 'measure', 'ours', 'verdict'], rows)
+
+
+def _held(ho, ds):
+    from .holdout import held_out
+    return held_out(ho, ds.dictionary)
+
+
+def _claim_value(v) -> str:
+    if isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()):
+        return '; '.join(f'{layer}: ' + ', '.join(f'{g} {x:.2f}' for g, x in d.items()) for layer, d in v.items())
+    return ', '.join(f'{k} {x:.2f}' if isinstance(x, float) else f'{k} {x}' for k, x in v.items())
+
+
+def _trajectory_figure(model, codec, ds, i, path, note) -> None:
+    import matplotlib.pyplot as plt
+    import torch
+
+    from som_codec.layout import STEP
+
+    from .training import OUTPUT_DECODE
+    steps = ds.steps[i:i + 1].astype(np.float64)
+    gen = model.generate(torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32)), steps.shape[1]).numpy()
+    decoded = np.clip(codec.decode(gen.astype(np.float64), OUTPUT_DECODE), 0, 1)[0]
+    fig, ax = plt.subplots(figsize=(7, 3.4))
+    for j in np.argsort(-steps[0].std(0))[:8]:
+        line, = ax.plot(steps[0][:, j], lw=1.3, label=STEP[j])
+        ax.plot(decoded[:, j], '--', lw=1.0, color=line.get_color())
+    ax.set_title(f'sequence {ds.indices[i]}: {ds.verbs[i]} {ds.nouns[i]} @ {ds.locations[i]}, {note} '
+                 '(solid: demonstration, dashed: MTRNN)', fontsize=8)
+    ax.set_xlabel('step (50 ms)')
+    ax.set_ylabel('normalised joint')
+    ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _pca_figure(cf, cs, ds, path) -> None:
+    import matplotlib.pyplot as plt
+    groups = (('verb', ds.verbs), ('noun', ds.nouns), ('location', ds.locations))
+    fig, axes = plt.subplots(2, 3, figsize=(12, 7))
+    for row, (layer, traj) in enumerate((('Cf', cf), ('Cs', cs))):
+        proj = paper.pca(traj)
+        for col, (key, labels) in enumerate(groups):
+            ax = axes[row][col]
+            labels = np.asarray(labels)
+            for g in sorted(set(labels.tolist()), key=str):
+                mean = proj[labels == g].mean(0)
+                line, = ax.plot(mean[:, 0], mean[:, 1], lw=1.2, label=str(g))
+                ax.plot(mean[0, 0], mean[0, 1], 'o', ms=3, color=line.get_color())
+            ax.set_title(f'{layer} by {key}', fontsize=9)
+            ax.set_xlabel('PC 1', fontsize=7)
+            ax.set_ylabel('PC 2', fontsize=7)
+            ax.legend(fontsize=5, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)

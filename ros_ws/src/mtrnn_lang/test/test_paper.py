@@ -1,0 +1,80 @@
+"""The paper's experiment list and the numbers its claims are checked with."""
+import numpy as np
+import pytest
+
+from mtrnn_lang import paper
+from mtrnn_lang.dataset import Dataset
+from mtrnn_lang.dictionary import load as load_dictionary
+
+
+def test_full_plan_has_every_experiment_once():
+    jobs = paper.jobs(paper.Plan.full())
+    names = [j.name for j in jobs]
+    assert len(names) == len(set(names))
+    count = lambda e: sum(j.experiment == e for j in jobs)  # noqa: E731
+    assert count('sweep') == 12 * 3                       # the paper's table, 3 trials each
+    assert count('generalisation') == 3                   # held-out sets 1, 2, 3
+    assert count('baseline') == 3 * 3                     # LSTM, GRU, CTRNN on each set
+    assert count('removal') == 3 * 3 + 2 * 4              # 9x9: 3 removals x 3 tests; 3x3: base + 3 x 2 tests
+    assert all(j.physics for j in jobs if j.experiment in ('generalisation', 'baseline'))
+    assert {j.setting for j in jobs if j.experiment == 'sweep'} == set(paper.PAPER_SWEEP)
+
+
+def test_quick_plan_keeps_every_table():
+    jobs = paper.jobs(paper.Plan.reduced())
+    assert {j.experiment for j in jobs} == {'sweep', 'generalisation', 'baseline', 'removal'}
+    assert {j.model for j in jobs} == {'mtrnn', 'lstm', 'gru', 'ctrnn'}
+    assert {j.removal for j in jobs} == {'none', 'verb', 'noun', 'location'}
+    assert len(jobs) <= 16
+
+
+def _toy(labels_v, labels_n, traj):
+    n = len(labels_v)
+    return Dataset(np.zeros((n, 100, 43), np.float32), labels_v, labels_n, [i % 2 for i in range(n)],
+                   list(range(n)), [True] * n, [''] * n, load_dictionary('9x9'))
+
+
+def test_explained_variance_finds_the_grouping_that_shapes_the_trajectories():
+    rng = np.random.default_rng(0)
+    verbs = ['lift', 'push'] * 8
+    nouns = ['ball'] * 8 + ['cup'] * 8
+    traj = rng.normal(0, 0.1, (16, 30, 4)) + np.array([3.0 if v == 'lift' else -3.0 for v in verbs])[:, None, None]
+    assert paper.explained(traj, verbs) > 0.95
+    assert paper.explained(traj, nouns) < 0.05
+
+
+def test_divergence_step_is_when_groups_part():
+    t = np.arange(50)
+    early = np.stack([np.outer(np.clip(t / 5, 0, 1), [s, 0]) for s in (1, -1) for _ in range(3)])
+    late = np.stack([np.outer(np.clip((t - 35) / 5, 0, 1), [s, 0]) for s in (1, -1) for _ in range(3)])
+    labels = [0, 0, 0, 1, 1, 1]
+    assert paper.divergence_step(early, labels)[0] <= 4
+    assert paper.divergence_step(late, labels)[0] >= 37
+
+
+def test_claims_are_judged_from_the_numbers():
+    rng = np.random.default_rng(1)
+    verbs = [v for v in ('lift', 'push', 'pull') for _ in range(12)]
+    nouns = [n for _ in range(3) for n in ('ball', 'cup', 'car') for _ in range(4)]
+    ds = _toy(verbs, nouns, None)
+    code_v = {'lift': 2.0, 'push': 0.0, 'pull': -2.0}
+    code_n = {'ball': 1.0, 'cup': 0.0, 'car': -1.0}
+    t = np.arange(99) / 99
+    cs = np.stack([np.outer(t, [code_v[v], 0.2 * code_n[n]]) for v, n in zip(verbs, nouns)]) \
+        + rng.normal(0, 0.01, (36, 99, 2))
+    cf = np.stack([np.outer(np.clip(t * 10, 0, 1), [code_n[n], 0.1]) for n in nouns]) + rng.normal(0, 0.01, (36, 99, 2))
+    verdict = {c['claim']: c['held'] for c in paper.claims(cf, cs, ds)}
+    assert all(verdict.values()), verdict
+    swapped = {c['claim']: c['held'] for c in paper.claims(cs, cf, ds)}   # nouns in Cs, verbs absent
+    assert not swapped['verbs dominate the slow context (Cs)']
+
+
+@pytest.mark.parametrize('what,dims', [('verb', slice(0, 1)), ('noun', slice(1, 2)), ('location', slice(2, 8))])
+def test_remove_input_zeroes_only_that_input(what, dims):
+    ds = _toy(['lift'] * 2, ['ball'] * 2, None)
+    ds.steps[:] = 0.5
+    out = paper.remove_input(ds, what)
+    assert (out.steps[..., dims] == 0).all()
+    rest = np.ones(43, bool)
+    rest[dims] = False
+    assert (out.steps[..., rest] == 0.5).all() and (ds.steps == 0.5).all()

@@ -1,0 +1,64 @@
+"""`mtrnn-lang paper --quick`: every experiment end to end on recorded bags, through Ray, and resuming."""
+import json
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+EXPECTED_JOBS = 13
+
+
+@pytest.fixture(scope='module')
+def demos(tmp_path_factory):
+    """All 81 verb-noun combinations at one location (the 3x3 set is among them)."""
+    out = tmp_path_factory.mktemp('paper') / 'demos'
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(out), '--locations', '1'],
+                       env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out
+
+
+def paper(*args, timeout=900):
+    return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'paper', *args], capture_output=True, text=True,
+                          timeout=timeout, env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'))
+
+
+def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
+    out = tmp_path / 'report'
+    r = paper('--quick', '--data', str(demos), '--out', str(out), '--workers', '2')
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    results = sorted((out / 'runs').glob('*/result.json'))
+    assert len(results) == EXPECTED_JOBS
+    readme = (out / 'README.md').read_text()
+    for heading in ('Experiment 1: parameter settings', 'Experiment 2: generalisation', 'Behaviour in physics',
+                    'Experiment 3: input removal', 'Weight distances', 'PCA', "qualitative claims"):
+        assert heading in readme, heading
+    # Every network appears with its own numbers beside the paper's.
+    for row in ('| set1 | mtrnn |', '| set1 | lstm |', '| set1 | gru |', '| set1 | ctrnn |'):
+        line = next(x for x in readme.splitlines() if x.startswith(row))
+        assert re.search(r'\| 0\.\d{4} \|', line), line
+    assert '| set1 | paper MTRNN | – | 0.0052 |' in readme
+    assert 'not run yet' not in readme
+    physics = json.loads((out / 'runs' / 'mtrnn_9x9_set1' / 'result.json').read_text())['physics']
+    assert len(physics) == 9 and {p['location'] for p in physics} == {1}   # set 1 at the recorded location
+    assert readme.count('| held |') + readme.count('| not held |') == 3
+    for png in ('pca_contexts.png', 'sequence_61.png'):
+        assert (out / 'figures' / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert 'wall time' in readme
+
+    # A rerun keeps what finished; a training whose result was lost is evaluated again from its checkpoint.
+    (out / 'runs' / 'lstm_9x9_set1' / 'result.json').unlink()
+    r = paper('--quick', '--data', str(demos), '--out', str(out), '--workers', '1')
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert f'{EXPECTED_JOBS - 1} already finished' in r.stdout
+    assert (out / 'runs' / 'lstm_9x9_set1' / 'result.json').exists()
+    timing = json.loads((out / 'timing.json').read_text())
+    assert len(timing['runs']) == 2 and timing['runs'][1]['trained'] == 1
+
+
+def test_paper_names_missing_data(tmp_path):
+    r = paper('--quick', '--data', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'r'))
+    assert r.returncode == 2 and 'mtrnn-lang record' in r.stdout
