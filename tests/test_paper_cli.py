@@ -30,6 +30,7 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     out = tmp_path / 'report'
     r = paper('--quick', '--data', str(demos), '--out', str(out), '--workers', '2')
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert 'Ray on this machine: 2 workers at 127.0.0.1:' in r.stdout   # the engine stays on loopback
     results = sorted((out / 'runs').glob('*/result.json'))
     assert len(results) == EXPECTED_JOBS
     readme = (out / 'README.md').read_text()

@@ -192,11 +192,15 @@ class BPTT(torch.autograd.Function):
         U[0, :, :io] = 0
         U[0, :, io:] = context0
         X[0, :, :io] = targets[:, 0]
+        pre = targets.new_empty(batch, n)                # W x(t) + b
+        runs = _equal_runs(groups)
         for t in range(steps - 1):
             torch.sigmoid(U[t, :, io:], out=X[t, :, io:])
-            torch.lerp(U[t], torch.addmm(b, X[t], wt), inv_tau, out=U[t + 1])
-            for a, z in groups:
-                torch.log_softmax(U[t + 1, :, a:z], -1, out=LP[t, :, a:z])
+            torch.addmm(b, X[t], wt, out=pre)
+            torch.lerp(U[t], pre, inv_tau, out=U[t + 1])
+            for a, z, size in runs:                      # softmax groups of one size in one call
+                torch.log_softmax(U[t + 1, :, a:z].unflatten(-1, (-1, size)), -1,
+                                  out=LP[t, :, a:z].unflatten(-1, (-1, size)))
             torch.exp(LP[t], out=Y[t])
             if t + 1 < steps - 1:
                 torch.lerp(Y[t], targets[:, t + 1], r, out=X[t + 1, :, :io])
@@ -225,6 +229,8 @@ class BPTT(torch.autograd.Function):
         g = X.new_zeros(batch, n)                        # g(t) = dL/du(t), from t = T-1 down
         g[:, :io] = loss_grad[steps - 2]
         dx, p = torch.empty_like(g), torch.empty_like(Y[0])
+        runs = _equal_runs(groups)
+        sums = {size: Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs}
         for t in range(steps - 2, -1, -1):
             d = torch.mul(g, inv_tau, out=D[t])
             torch.mm(d, wm, out=dx)                      # dL/dx(t)
@@ -233,12 +239,25 @@ class BPTT(torch.autograd.Function):
             if t >= 1:                                   # x_io(t) = (1 - r) y(t) + r y*(t): softmax backward
                 y = Y[t - 1]
                 torch.mul(dx[:, :io], y, out=p)
-                for a, z in groups:
-                    p[:, a:z].addcmul_(y[:, a:z], p[:, a:z].sum(-1, keepdim=True), value=-1)
+                for a, z, size in runs:
+                    pg, yg = p[:, a:z].unflatten(-1, (-1, size)), y[:, a:z].unflatten(-1, (-1, size))
+                    torch.sum(pg, -1, keepdim=True, out=sums[size])
+                    pg.addcmul_(yg, sums[size], value=-1)
                 g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
         flat_d = D.reshape(-1, n)
         grad_w = (flat_d.T @ X.reshape(-1, n)) * mask
         return grad_w, flat_d.sum(0), g[:, io:], None, None, None, None, None
+
+
+def _equal_runs(groups) -> list[tuple[int, int, int]]:
+    """Adjacent SOM groups of equal size merged: (start, end, group size), e.g. 64+64 then 576."""
+    runs = []
+    for a, z in groups:
+        if runs and runs[-1][1] == a and runs[-1][2] == z - a:
+            runs[-1] = (runs[-1][0], z, z - a)
+        else:
+            runs.append((a, z, z - a))
+    return runs
 
 
 def kl_divergence(target: torch.Tensor, log_pred: torch.Tensor, entropy: torch.Tensor | None = None) -> torch.Tensor:

@@ -1,5 +1,6 @@
 """The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
 import numpy as np
+import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -28,10 +29,11 @@ def test_gradient_matches_finite_differences():
     assert torch.autograd.gradcheck(loss_of, params, eps=1e-6, atol=1e-5)
 
 
-def test_hand_written_bptt_matches_autograd():
-    cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': TINY.io_groups, 'per_sequence_init': 4})
+@pytest.mark.parametrize('groups', [(3, 4), (5, 5, 7, 3, 3)])   # equal adjacent groups share one softmax call
+def test_hand_written_bptt_matches_autograd(groups):
+    cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': groups, 'per_sequence_init': 4})
     model = MTRNN(cfg).double()
-    targets = _targets().double()
+    targets = _targets(cfg=cfg).double()
     results = []
     for fused in (True, False):
         model.zero_grad()

@@ -93,6 +93,9 @@ def _finished(root: Path, all_jobs) -> dict:
 def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
     """Each training a Ray task with one CPU; results arrive as they finish. Returns the failed names."""
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
+    if not args.address:
+        # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
+        os.environ['RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER'] = '0'
     import ray
     from tqdm import tqdm
 
@@ -100,8 +103,9 @@ def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
     if args.address:
         ray.init(address=args.address, log_to_driver=False)
     else:   # a private local cluster on loopback only, no dashboard
-        ray.init(num_cpus=max(1, args.workers), include_dashboard=False, _node_ip_address='127.0.0.1',
-                 log_to_driver=False, configure_logging=False)
+        ray.init(num_cpus=max(1, args.workers), include_dashboard=False, log_to_driver=False,
+                 configure_logging=False)
+        print(f'Ray on this machine: {args.workers} workers at {ray.get_runtime_context().gcs_address}')
     failed = []
     try:
         data_ref = ray.put(datasets)
