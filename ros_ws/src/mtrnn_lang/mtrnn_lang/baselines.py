@@ -17,12 +17,12 @@ MTRNN's, which is how the paper's question is fair.
 """
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import torch
 from torch import nn
 
-from .mtrnn import MTRNN, MTRNNConfig, kl_divergence
+from .mtrnn import MTRNN, MTRNNConfig, config_dict, group_bounds, kl_divergence, log_softmax_groups
 
 KINDS = ('mtrnn', 'lstm', 'gru', 'ctrnn')
 
@@ -42,9 +42,7 @@ class GatedConfig:
         return int(sum(self.io_groups))
 
     def as_dict(self) -> dict:
-        d = asdict(self)
-        d['io_groups'] = list(self.io_groups)
-        return d
+        return config_dict(self)
 
 
 class GatedRNN(nn.Module):
@@ -62,14 +60,10 @@ class GatedRNN(nn.Module):
             self.readout = nn.Linear(cfg.hidden, cfg.n_io)
         states = 2 if cfg.kind == 'lstm' else 1                  # (h, c) or h
         self.s0 = nn.Parameter(torch.zeros(states, cfg.hidden))  # one learned shared initial state
-        bounds, start = [], 0
-        for g in cfg.io_groups:
-            bounds.append((start, start + g))
-            start += g
-        self.groups = bounds
+        self.groups = group_bounds(cfg.io_groups)
 
     def log_softmax_groups(self, u_io: torch.Tensor) -> torch.Tensor:
-        return torch.cat([torch.log_softmax(u_io[..., a:b], dim=-1) for a, b in self.groups], dim=-1)
+        return log_softmax_groups(u_io, self.groups)
 
     def initial_state(self, batch: int):
         s = self.s0[:, None].expand(-1, batch, -1)

@@ -52,9 +52,28 @@ class MTRNNConfig:
         return self.n_io + self.n_fast + self.n_slow
 
     def as_dict(self) -> dict:
-        d = asdict(self)
-        d['io_groups'] = list(self.io_groups)
-        return d
+        return config_dict(self)
+
+
+def config_dict(cfg) -> dict:
+    """A network config dataclass as a plain dict (what a checkpoint stores)."""
+    d = asdict(cfg)
+    d['io_groups'] = list(cfg.io_groups)
+    return d
+
+
+def group_bounds(sizes) -> list[tuple[int, int]]:
+    """(start, end) of each SOM group in the IO layer."""
+    bounds, start = [], 0
+    for g in sizes:
+        bounds.append((start, start + g))
+        start += g
+    return bounds
+
+
+def log_softmax_groups(u_io: torch.Tensor, groups) -> torch.Tensor:
+    """Log of the IO activities: softmax within each SOM group."""
+    return torch.cat([torch.log_softmax(u_io[..., a:b], dim=-1) for a, b in groups], dim=-1)
 
 
 class MTRNN(nn.Module):
@@ -77,11 +96,7 @@ class MTRNN(nn.Module):
         tau = torch.cat([torch.full((io,), cfg.tau_io), torch.full((f,), cfg.tau_fast),
                          torch.full((cfg.n_slow,), cfg.tau_slow)])
         self.register_buffer('inv_tau', 1.0 / tau, persistent=False)
-        bounds, start = [], 0
-        for g in cfg.io_groups:
-            bounds.append((start, start + g))
-            start += g
-        self.groups = bounds
+        self.groups = group_bounds(cfg.io_groups)
 
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
         # Checkpoints written before mask and inv_tau were derived from the config still hold them.
@@ -90,8 +105,7 @@ class MTRNN(nn.Module):
 
     # -- pieces ------------------------------------------------------------------------------------
     def log_softmax_groups(self, u_io: torch.Tensor) -> torch.Tensor:
-        """Log of the IO activities: softmax within each SOM group."""
-        return torch.cat([torch.log_softmax(u_io[..., a:b], dim=-1) for a, b in self.groups], dim=-1)
+        return log_softmax_groups(u_io, self.groups)
 
     def initial_potentials(self, batch: int, sequence_ids: torch.Tensor | None = None) -> torch.Tensor:
         """u(0): IO at 0, context at its (shared or per-sequence) learned initial state."""
