@@ -38,6 +38,7 @@ class MTRNNController:
         code = self.codec.encode(np.clip(layout.normalise(np.asarray(first_raw, dtype=np.float64)), 0, 1))
         m = self.model
         self._x = code
+        self._command = code[self.codec.groups['language']]
         self.t = 0
         if not isinstance(m, MTRNN):                          # a baseline network: torch, step by step
             self._u = m.initial_state(1)
@@ -65,6 +66,9 @@ class MTRNNController:
                 self._u, log_y = self.model.predict(self._u, torch.from_numpy(self._x[None].astype(np.float32)))
             out = log_y[0].double().exp().numpy()
         self._x = out
+        if getattr(self.model.config, 'command_every_step', False):   # the command stays an input
+            self._x = out.copy()
+            self._x[self.codec.groups['language']] = self._command
         self.t += 1
         motor = np.clip(self.codec.decode_modality(out, 'motor', OUTPUT_DECODE), 0.0, 1.0)
         return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]

@@ -40,6 +40,8 @@ class MTRNNConfig:
     tau_slow: float = 70.0             # slow context time constant
     init_range: float = 0.025          # weights start uniform in +-init_range
     feedback_rate: float = 0.1         # r in training (0 in generation)
+    command_every_step: bool = False   # the command (the first IO group, language) is input at every step:
+    #                                    its feedback rate is 1 in training and generation (the paper: first step only)
     per_sequence_init: int = 0         # > 0: this many learned initial states, one per training sequence
     seed: int = 0
 
@@ -107,6 +109,15 @@ class MTRNN(nn.Module):
     def log_softmax_groups(self, u_io: torch.Tensor) -> torch.Tensor:
         return log_softmax_groups(u_io, self.groups)
 
+    def feedback_rates(self, r: float):
+        """The feedback rate of each IO unit: ``r``, or with ``command_every_step`` 1 for the command's group."""
+        if not self.config.command_every_step:
+            return r
+        rates = torch.full((self.config.n_io,), float(r))
+        a, z = self.groups[0]
+        rates[a:z] = 1.0
+        return rates
+
     def initial_potentials(self, batch: int, sequence_ids: torch.Tensor | None = None) -> torch.Tensor:
         """u(0): IO at 0, context at its (shared or per-sequence) learned initial state."""
         io = self.config.n_io
@@ -138,7 +149,9 @@ class MTRNN(nn.Module):
         entropy per sequence, if already known (training computes it once). The fused
         path (default) differentiates the loss only, not the returned predictions.
         """
-        r = self.config.feedback_rate if feedback_rate is None else feedback_rate
+        r = self.feedback_rates(self.config.feedback_rate if feedback_rate is None else feedback_rate)
+        if torch.is_tensor(r):
+            r = r.to(targets.dtype)
         batch, steps, _ = targets.shape
         io = self.config.n_io
         u = self.initial_potentials(batch, sequence_ids)
@@ -165,17 +178,22 @@ class MTRNN(nn.Module):
 
     @torch.no_grad()
     def generate(self, first: torch.Tensor, steps: int, return_states: bool = False):
-        """Closed loop (r = 0) from the first step only: (batch, steps, io) with step 0 = ``first``."""
+        """Closed loop (r = 0) from the first step only: (batch, steps, io) with step 0 = ``first``.
+
+        With ``command_every_step`` the command's group of ``first`` is the input at every step.
+        """
         batch = first.shape[0]
         io = self.config.n_io
         u = self.initial_potentials(batch)
         x_io = first
         wt = self.weights()
+        rates = self.feedback_rates(0.0)
         out, contexts = [first], []
         for _ in range(steps - 1):
             u = self.step(u, x_io, wt)
-            x_io = self.log_softmax_groups(u[:, :io]).exp()
-            out.append(x_io)
+            y = self.log_softmax_groups(u[:, :io]).exp()
+            out.append(y)
+            x_io = torch.lerp(y, first, rates.to(y.dtype)) if torch.is_tensor(rates) else y
             contexts.append(torch.sigmoid(u[:, io:]))
         seq = torch.stack(out, dim=1)
         return (seq, torch.stack(contexts, dim=1)) if return_states else seq
@@ -186,7 +204,7 @@ class BPTT(torch.autograd.Function):
 
     Forward, for t = 0..T-2, with x(t) = [x_io(t), sigmoid(u_ctx(t))] and k = 1/tau:
         u(t+1) = (1 - k) u(t) + k (W x(t) + b),   y(t+1) = softmax_groups(u_io(t+1)),
-        x_io(t+1) = (1 - r) y(t+1) + r y*(t+1),   x_io(0) = y*(0).
+        x_io(t+1) = (1 - r) y(t+1) + r y*(t+1),   x_io(0) = y*(0)   (r a number, or one per IO unit).
     The cross-entropy -sum y* log y (summed over time and units, averaged over the
     batch) is the KL loss up to the targets' entropy. Backward runs the adjoint
     g(t) = dL/du(t) from t = T-1 down to 0 and then forms dW = sum_t d(t)^T x(t)
@@ -257,7 +275,10 @@ class BPTT(torch.autograd.Function):
                     pg, yg = p[:, a:z].unflatten(-1, (-1, size)), y[:, a:z].unflatten(-1, (-1, size))
                     torch.sum(pg, -1, keepdim=True, out=sums[size])
                     pg.addcmul_(yg, sums[size], value=-1)
-                g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
+                if torch.is_tensor(r):                   # a feedback rate per unit
+                    g[:, :io].addcmul_(p, 1 - r).add_(loss_grad[t - 1])
+                else:
+                    g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
         flat_d = D.reshape(-1, n)
         grad_w = (flat_d.T @ X.reshape(-1, n)) * mask
         return grad_w, flat_d.sum(0), g[:, io:], None, None, None, None, None

@@ -1,5 +1,6 @@
 """The controller's numpy step is the MTRNN's closed-loop generation, decoded through the motor SOM."""
 import numpy as np
+import pytest
 import torch
 
 from mtrnn_lang.controller import MTRNNController
@@ -9,13 +10,14 @@ from som_codec import layout
 from som_codec.codec import Codec, CodecConfig
 
 
-def test_controller_steps_match_torch_generation(tmp_path):
+@pytest.mark.parametrize('command_every_step', [False, True])
+def test_controller_steps_match_torch_generation(tmp_path, command_every_step):
     cfg = CodecConfig()
     for m in ('language', 'vision', 'motor'):
         getattr(cfg, m).epochs = 2
     codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 30, 43)), cfg, log=None)
     model = MTRNN(MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=12, n_slow=4,
-                              init_range=0.5))
+                              init_range=0.5, command_every_step=command_every_step))
     arrays = codec.arrays()
     path = tmp_path / 'checkpoint.pt'
     save_checkpoint(path, model, make_optimizer(model, TrainConfig(), 10), 0, [], arrays, TrainConfig(), {})

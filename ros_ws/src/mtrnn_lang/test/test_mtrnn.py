@@ -29,9 +29,11 @@ def test_gradient_matches_finite_differences():
     assert torch.autograd.gradcheck(loss_of, params, eps=1e-6, atol=1e-5)
 
 
-@pytest.mark.parametrize('groups', [(3, 4), (5, 5, 7, 3, 3)])   # equal adjacent groups share one softmax call
-def test_hand_written_bptt_matches_autograd(groups):
-    cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': groups, 'per_sequence_init': 4})
+# Equal adjacent groups share one softmax call; command_every_step gives the first group feedback rate 1.
+@pytest.mark.parametrize('groups,command', [((3, 4), False), ((5, 5, 7, 3, 3), False), ((3, 4), True)])
+def test_hand_written_bptt_matches_autograd(groups, command):
+    cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': groups, 'per_sequence_init': 4,
+                         'command_every_step': command})
     model = MTRNN(cfg).double()
     targets = _targets(cfg=cfg).double()
     results = []
@@ -132,3 +134,20 @@ def test_generation_needs_no_state_learned_for_the_combination():
     out = model.generate(first, 5)  # uses the shared (first) state, whatever the sequence
     assert out.shape == (2, 5, 7)
     np.testing.assert_allclose(out[:, :, :3].sum(-1).numpy(), 1.0, rtol=1e-5)
+
+
+def test_command_every_step_keeps_the_command_as_input():
+    cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': TINY.io_groups, 'command_every_step': True})
+    model = MTRNN(cfg)
+    targets = _targets()
+    rates = model.feedback_rates(0.1)
+    assert torch.equal(rates, torch.tensor([1.0] * 3 + [0.1] * 4))
+    # Generation: the command's group of the first step is the input of every step, the rest closed loop.
+    seq = model.generate(targets[:, 0], 6)
+    u = model.initial_potentials(4)
+    x = targets[:, 0]
+    for t in range(1, 6):
+        u = model.step(u, x)
+        y = model.log_softmax_groups(u[:, :TINY.n_io]).exp()
+        torch.testing.assert_close(seq[:, t], y)
+        x = torch.cat([targets[:, 0, :3], y[:, 3:]], -1)

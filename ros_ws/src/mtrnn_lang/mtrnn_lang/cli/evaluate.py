@@ -40,6 +40,8 @@ def run(args) -> int:
     ds = load(args.data, d)
     tr, te = ds.split(holdout.resolve(info['holdout'], d))
     print(f'run {args.run}: epoch {state["epoch"]}, held out {info["holdout"]} ({len(te)} sequences)')
+    if getattr(model.config, 'command_every_step', False):
+        print('the command is an input at every step (command_every_step); the paper gives it at the first step only')
     results = {}
     for name, part in (('held-out', te), ('trained', tr)):
         if not len(part):
