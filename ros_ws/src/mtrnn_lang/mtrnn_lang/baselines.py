@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .mtrnn import MTRNN, MTRNNConfig, config_dict, group_bounds, kl_divergence, log_softmax_groups
+from .mtrnn import MTRNN, MTRNNConfig, config_dict, group_bounds, log_softmax_groups, unroll
 
 KINDS = ('mtrnn', 'lstm', 'gru', 'ctrnn')
 
@@ -83,20 +83,11 @@ class GatedRNN(nn.Module):
                 sequence_ids: torch.Tensor | None = None, return_states: bool = False,
                 entropy: torch.Tensor | None = None, fused: bool = True):
         r = self.config.feedback_rate if feedback_rate is None else feedback_rate
-        batch, steps, _ = targets.shape
-        state, x_io = self.initial_state(batch), targets[:, 0]
-        logs, contexts = [], []
-        for t in range(steps - 1):
+
+        def predict(state, x_io):
             state, log_y = self.predict(state, x_io)
-            logs.append(log_y)
-            if return_states:
-                contexts.append(self.context(state))
-            x_io = torch.lerp(log_y.exp(), targets[:, t + 1], r)
-        log_pred = torch.stack(logs, dim=1)
-        loss = kl_divergence(targets[:, 1:], log_pred, entropy)
-        if return_states:
-            return log_pred, loss, torch.stack(contexts, dim=1)
-        return log_pred, loss
+            return state, log_y, self.context(state)
+        return unroll(predict, self.initial_state(targets.shape[0]), targets, r, return_states, entropy)
 
     @torch.no_grad()
     def generate(self, first: torch.Tensor, steps: int, return_states: bool = False):

@@ -160,21 +160,12 @@ class MTRNN(nn.Module):
             log_pred, cross = BPTT.apply(self.W, self.b, u[:, io:], targets, self.mask, self.inv_tau, r,
                                          tuple(self.groups))
             return log_pred, cross - entropy.mean()
-        x_io = targets[:, 0]
         wt = self.weights()
-        logs, contexts = [], []
-        for t in range(steps - 1):
+
+        def predict(u, x_io):
             u = self.step(u, x_io, wt)
-            log_y = self.log_softmax_groups(u[:, :io])                            # prediction of step t+1
-            logs.append(log_y)
-            if return_states:
-                contexts.append(torch.sigmoid(u[:, io:]))
-            x_io = torch.lerp(log_y.exp(), targets[:, t + 1], r)                 # (1 - r) y + r y*
-        log_pred = torch.stack(logs, dim=1)                                       # (batch, T-1, io)
-        loss = kl_divergence(targets[:, 1:], log_pred, entropy)
-        if return_states:
-            return log_pred, loss, torch.stack(contexts, dim=1)
-        return log_pred, loss
+            return u, self.log_softmax_groups(u[:, :io]), torch.sigmoid(u[:, io:])
+        return unroll(predict, u, targets, r, return_states, entropy)
 
     @torch.no_grad()
     def generate(self, first: torch.Tensor, steps: int, return_states: bool = False):
@@ -282,6 +273,24 @@ class BPTT(torch.autograd.Function):
         flat_d = D.reshape(-1, n)
         grad_w = (flat_d.T @ X.reshape(-1, n)) * mask
         return grad_w, flat_d.sum(0), g[:, io:], None, None, None, None, None
+
+
+def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entropy=None):
+    """The autograd training pass of any network: ``predict(state, x_io) -> (state, log y, context)``
+    from the first target, the input mixing prediction and target by the feedback rate r."""
+    x_io = targets[:, 0]
+    logs, contexts = [], []
+    for t in range(targets.shape[1] - 1):
+        state, log_y, context = predict(state, x_io)                           # prediction of step t+1
+        logs.append(log_y)
+        if return_states:
+            contexts.append(context)
+        x_io = torch.lerp(log_y.exp(), targets[:, t + 1], r)                  # (1 - r) y + r y*
+    log_pred = torch.stack(logs, dim=1)                                       # (batch, T-1, io)
+    loss = kl_divergence(targets[:, 1:], log_pred, entropy)
+    if return_states:
+        return log_pred, loss, torch.stack(contexts, dim=1)
+    return log_pred, loss
 
 
 def _equal_runs(groups) -> list[tuple[int, int, int]]:
