@@ -37,8 +37,11 @@ class MTRNNController:
         """Begin an action from the 43 raw numbers of its first step (verb, noun, 41 joints in radians)."""
         code = self.codec.encode(np.clip(layout.normalise(np.asarray(first_raw, dtype=np.float64)), 0, 1))
         m = self.model
-        self._x = code
-        self._command = code[self.codec.groups['language']]
+        self._x = self._first = code
+        # Generation mixes the first step back in by the model's feedback rates: 1 for the command's
+        # group with command_every_step, otherwise none (the paper's closed loop).
+        rates = m.feedback_rates(0.0) if isinstance(m, MTRNN) else 0.0
+        self._first_rates = rates.double().numpy() if torch.is_tensor(rates) else None
         self.t = 0
         if not isinstance(m, MTRNN):                          # a baseline network: torch, step by step
             self._u = m.initial_state(1)
@@ -65,10 +68,7 @@ class MTRNNController:
             with torch.no_grad():
                 self._u, log_y = self.model.predict(self._u, torch.from_numpy(self._x[None].astype(np.float32)))
             out = log_y[0].double().exp().numpy()
-        self._x = out
-        if getattr(self.model.config, 'command_every_step', False):   # the command stays an input
-            self._x = out.copy()
-            self._x[self.codec.groups['language']] = self._command
+        self._x = out if self._first_rates is None else out + self._first_rates * (self._first - out)
         self.t += 1
         motor = np.clip(self.codec.decode_modality(out, 'motor', OUTPUT_DECODE), 0.0, 1.0)
         return motor * (self.hi[_MOTOR] - self.lo[_MOTOR]) + self.lo[_MOTOR]

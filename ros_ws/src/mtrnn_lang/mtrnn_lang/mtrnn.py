@@ -179,12 +179,13 @@ class MTRNN(nn.Module):
         x_io = first
         wt = self.weights()
         rates = self.feedback_rates(0.0)
+        rates = rates.to(first.dtype) if torch.is_tensor(rates) else None
         out, contexts = [first], []
         for _ in range(steps - 1):
             u = self.step(u, x_io, wt)
             y = self.log_softmax_groups(u[:, :io]).exp()
             out.append(y)
-            x_io = torch.lerp(y, first, rates.to(y.dtype)) if torch.is_tensor(rates) else y
+            x_io = y if rates is None else torch.lerp(y, first, rates)
             contexts.append(torch.sigmoid(u[:, io:]))
         seq = torch.stack(out, dim=1)
         return (seq, torch.stack(contexts, dim=1)) if return_states else seq

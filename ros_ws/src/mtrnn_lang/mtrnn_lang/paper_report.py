@@ -6,13 +6,13 @@ use the motor output alone, as the paper does.
 """
 from __future__ import annotations
 
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from . import paper
 from .paper import PAPER_REMOVAL, PAPER_RMS, PAPER_SWEEP, PAPER_WEIGHT_DISTANCE, Job, Plan, setting_name
+from .physics import tally
 
 
 def _f(x, digits=4) -> str:
@@ -102,17 +102,17 @@ def _physics_tables(plan, by) -> list[str]:
           f'Every held-out combination at locations {", ".join(map(str, plan.locations))}, performed by the '
           'controller in the simulator (fixate, 99 generated targets, settle) and scored by the verb\'s success '
           'criterion (`icub_sim_bridge.effects`). The paper shows this only in a video.', '']
-    rows, per = [], {k: {'verb': defaultdict(list), 'noun': defaultdict(list)} for k in ('mtrnn', *paper.BASELINES)}
+    kinds = ('mtrnn', *paper.BASELINES)
+    rows, every = [], {k: [] for k in kinds}
     for ho in plan.sets:
         row = [ho]
-        for kind in ('mtrnn', *paper.BASELINES):
+        for kind in kinds:
             r = by.get(f'{kind}_9x9_{ho}')
             outcomes = (r or {}).get('physics', [])
             row.append(_pct(*_physics(outcomes)) if r else 'not run yet')
-            for o in outcomes:
-                per[kind]['verb'][o['verb']].append(o['achieved'])
-                per[kind]['noun'][o['noun']].append(o['achieved'])
+            every[kind] += outcomes
         rows.append(row)
+    per = {k: tally(every[k]) for k in kinds}
     md += _table(['held-out set', 'MTRNN', 'LSTM', 'GRU', 'CTRNN'], rows)
     for key in ('verb', 'noun'):
         names = sorted({n for k in per for n in per[k][key]})
@@ -120,7 +120,7 @@ def _physics_tables(plan, by) -> list[str]:
             continue
         md += [f'By {key}, over all held-out sets:', '']
         md += _table([key, 'MTRNN', 'LSTM', 'GRU', 'CTRNN'],
-                     [[n, *(_pct(sum(per[k][key][n]), len(per[k][key][n])) for k in ('mtrnn', *paper.BASELINES))]
+                     [[n, *(_pct(sum(per[k][key].get(n, [])), len(per[k][key].get(n, []))) for k in kinds)]
                       for n in names])
     return md
 

@@ -55,6 +55,16 @@ def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrato
     return Outcome(verb, noun, location, bool(ok), why)
 
 
+def tally(outcomes) -> dict[str, dict[str, list[bool]]]:
+    """Outcomes (Outcome or its dict) grouped for success rates: {'verb': {verb: [achieved, ...]}, 'noun': ...}."""
+    by: dict[str, dict[str, list[bool]]] = {'verb': {}, 'noun': {}}
+    for o in outcomes:
+        o = o if isinstance(o, dict) else o.__dict__
+        for key in by:
+            by[key].setdefault(o[key], []).append(o['achieved'])
+    return by
+
+
 def success_rates(checkpoint, pairs, dictionary: Dictionary, locations=None, progress: bool = True,
                   seed: int = 0, feedback: bool = False) -> list[Outcome]:
     """Every (verb, noun) pair at every location, performed by the checkpoint's network.

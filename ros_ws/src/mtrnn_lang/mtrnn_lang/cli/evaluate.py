@@ -66,16 +66,11 @@ def run(args) -> int:
 
 
 def physics_report(checkpoint, part, d, path) -> None:
-    from collections import defaultdict
-
-    from ..physics import success_rates
+    from ..physics import success_rates, tally
     pairs = sorted(set(zip(part.verbs, part.nouns)))
     print(f'performing {len(pairs)} combinations at 6 locations in the simulator ...')
     outcomes = success_rates(checkpoint, pairs, d)
-    by = {'verb': defaultdict(list), 'noun': defaultdict(list)}
-    for o in outcomes:
-        by['verb'][o.verb].append(o.achieved)
-        by['noun'][o.noun].append(o.achieved)
+    by = tally(outcomes)
     total = sum(o.achieved for o in outcomes)
     print(f'physics: {total}/{len(outcomes)} = {100 * total / len(outcomes):.1f}% achieved their verb\'s effect')
     for key, groups in by.items():

@@ -56,13 +56,14 @@ def run(args) -> int:
         return 2
     if args.quick:
         plan.locations = tuple(sorted(set(datasets['9x9'].locations)))[:1]
-    todo = jobs(plan)
+    all_jobs = jobs(plan)
+    todo = all_jobs
     if args.only:
         todo = [j for j in todo if j.experiment in args.only]
     timing_path = args.out / 'timing.json'
     timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
     start = time.perf_counter()
-    results = _finished(args.out, jobs(plan))
+    results = _finished(args.out, all_jobs)
     pending = [j for j in todo if j.name not in results]
     print(f'{len(todo)} trainings, {len(todo) - len(pending)} already finished; '
           f'{len(datasets["9x9"])} + {len(datasets["3x3"])} sequences (9x9 + 3x3) from {args.data}')
@@ -75,9 +76,9 @@ def run(args) -> int:
                            'trained': len(pending) if not args.report_only else 0, 'quick': args.quick})
     total = sum(r['seconds'] for r in timing['runs'])
     timing_path.write_text(json.dumps(timing, indent=1))
-    path = write_report(args.out, plan, jobs(plan), results, datasets, {'total': total, 'this_run': this_run})
+    path = write_report(args.out, plan, all_jobs, results, datasets, {'total': total, 'this_run': this_run})
     print(f'report: {path} (this run {this_run / 60:.1f} min, all runs {total / 60:.1f} min)')
-    return 0 if len(results) == len(jobs(plan)) or args.only or args.report_only else 1
+    return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
 
 
 def _finished(root: Path, all_jobs) -> dict:
