@@ -164,7 +164,10 @@ class SOM:
         inexact = (best_kl >= 1e-6)[:, None]
         clipped = np.where(inexact, np.clip(out, lows - 0.5 * span, highs + 0.5 * span), out)
         candidates = np.stack([clipped, flat_mean, self.weights[flat_p.argmax(-1)]])   # (3, n, dim)
-        kl = _kl_rows(flat_p, self.encode(candidates))                                  # (3, n), one call
+        kl = np.empty((3, len(flat_p)))
+        for start in range(0, len(flat_p), 2048):                # all three candidates in one call per chunk
+            rows = slice(start, start + 2048)
+            kl[:, rows] = _kl_rows(flat_p[rows], self.encode(candidates[:, rows]))
         kl[0] = np.where(inexact[:, 0], kl[0], best_kl)
         out = np.take_along_axis(candidates, kl.argmin(0)[None, :, None], axis=0)[0]   # first of equals
         return out.reshape(mean.shape)
