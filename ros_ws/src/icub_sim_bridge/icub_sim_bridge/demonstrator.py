@@ -205,17 +205,15 @@ class Demonstrator:
             return [k(30, hand, pose, palm, fingers, torso=True), k(55, hand, pose, palm, fingers, torso=True),
                     k(75, hand, pose, palm, fingers, torso=True),
                     k(95, (hand[0], hand[1], hand[2] + 0.04), pose, palm, fingers, torso=True)]
-        # grasp and lift: palm down on the object's top, fingers close over its front, thumb under the palm.
-        # Closed by tick 62; lift raises it 14 cm by tick 84 and holds it up, so the lifted
-        # posture lasts the last fifth of the sequence instead of being reached only at its end.
+        # grasp and lift: palm down on the object's top, fingers close over its front, thumb under the palm
         at = (x - 0.012, y, top + PALM_DEPTH - 0.006)
         closed = grip(spec.width)
         frames = [k(24, (at[0], at[1], above), HAND['preshape']), k(44, at, HAND['preshape']),
                   k(62, at, closed)]
         if verb == 'lift':
-            frames.append(k(84, (at[0], at[1], at[2] + 0.14 * amp), closed))
+            frames.append(k(92, (at[0], at[1], at[2] + 0.11 * amp), closed))
         else:  # hold it closed on the table: the hand keeps pressing down a little
-            frames.append(k(84, (at[0], at[1], at[2] - 0.012), closed))
+            frames.append(k(92, (at[0], at[1], at[2] - 0.012), closed))
         return frames
 
     def _solve(self, side: str, frames: list[Keyframe]) -> list[tuple[float, np.ndarray]]:

@@ -32,7 +32,7 @@ class GatedConfig:
     """A gated baseline: its kind, the SOM groups and the hidden size."""
 
     kind: str = 'lstm'                 # 'lstm' or 'gru'
-    io_groups: tuple = (81, 64, 576)
+    io_groups: tuple = (64, 64, 576)
     hidden: int = 160
     feedback_rate: float = 0.1
     seed: int = 0

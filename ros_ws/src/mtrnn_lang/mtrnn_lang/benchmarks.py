@@ -123,7 +123,7 @@ def som_figures() -> list[Figure]:
     return [Figure('som.train_seconds', train_s, 's', '<= 60', f'all three maps ({sizes}) on {len(ds)} sequences'),
             Figure('som.motor_decode_rms', rms, 'normalised', '<= 0.005',
                    f'decode(encode(x)) on {len(test)} held-out (set 1) sequences, maps trained without them'),
-            Figure('som.step_ms', step_ms, 'ms', '<= 1', 'encode + decode of one 43-number step, 721 units')]
+            Figure('som.step_ms', step_ms, 'ms', '<= 1', 'encode + decode of one 43-number step, 704 units')]
 
 
 def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> list[Figure]:

@@ -32,7 +32,7 @@ from torch import nn
 class MTRNNConfig:
     """Network size and time constants (the paper's chosen setting is (tau_s, tau_f, Cs, Cf) = (70, 5, 50, 120))."""
 
-    io_groups: tuple = (81, 64, 576)   # SOM group sizes: language, vision, motor (softmax per group)
+    io_groups: tuple = (64, 64, 576)   # SOM group sizes: language, vision, motor (softmax per group)
     n_fast: int = 120                  # fast context units, Cf
     n_slow: int = 50                   # slow context units, Cs
     tau_io: float = 2.0                # IO time constant

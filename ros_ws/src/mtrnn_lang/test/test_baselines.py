@@ -21,7 +21,7 @@ def _smooth(n=4, steps=12, groups=(3, 4), seed=0):
 
 @pytest.mark.parametrize('kind', ['lstm', 'gru', 'ctrnn'])
 def test_baselines_have_about_the_mtrnns_parameters(kind):
-    ref = MTRNNConfig()   # the paper's size: Cf 120, Cs 50 (IO 721)
+    ref = MTRNNConfig()   # the paper's size: IO 704, Cf 120, Cs 50
     mtrnn = parameter_count(MTRNN(ref))
     baseline = parameter_count(build(kind, ref))
     assert abs(baseline - mtrnn) / mtrnn < 0.01, (kind, baseline, mtrnn)

@@ -3,16 +3,8 @@
 language (verb, noun), vision (the 6 head joints: object location) and motor
 (torso and both arms, 35 joints) each have a map; a step's code is the
 concatenation of the three distributions, the MTRNN's IO layer (softmax per
-group). The default sizes are 9x9 + 8x8 + 24x24 = 721 units (the paper gives
-704 for its 3x3 network, and no size per map).
-
-The language map has a unit per word pair of the 9x9 dictionary and is
-trained until its prototypes span the whole dictionary grid (300 passes, final
-neighbourhood 0.2 units): an 8x8 map trained like the others left its border
-prototypes 0.08 inside the grid, so neighbouring verbs at its edges (grasp and
-lift, slide left and right) had codes that overlapped 0.93-0.94 (Bhattacharyya
-coefficient); on this map neighbours overlap 0.77-0.83 everywhere, and a
-held-out pair overlaps its neighbour as much as before (0.89 against 0.90).
+group). The default sizes, 8x8 + 8x8 + 24x24 = 704 units, are the IO size of
+the paper's network.
 """
 from __future__ import annotations
 
@@ -26,15 +18,15 @@ from . import layout
 from .som import SOM, SomConfig, SomFileError, load_npz, save_npz
 
 
-def _default(rows, cols, epochs, **kw):
-    return field(default_factory=lambda: SomConfig(rows=rows, cols=cols, epochs=epochs, **kw))
+def _default(rows, cols, epochs, temperature=1.0):
+    return field(default_factory=lambda: SomConfig(rows=rows, cols=cols, epochs=epochs, temperature=temperature))
 
 
 @dataclass
 class CodecConfig:
     """One SomConfig per modality."""
 
-    language: SomConfig = _default(9, 9, 300, sigma_end=0.2, lr_end=0.05)
+    language: SomConfig = _default(8, 8, 60)
     vision: SomConfig = _default(8, 8, 6)
     motor: SomConfig = _default(24, 24, 6)
     max_samples: int = 50000   # at most this many time steps per map, drawn evenly (486 x 100 fit)

@@ -2,7 +2,7 @@
 
 Each joint state, with the latest accepted semantic command, becomes one
 43-number step, normalised and encoded by the three SOMs; the code is
-published as a Float32MultiArray of the codec's IO size (721 by default).
+published as a Float32MultiArray of the codec's IO size (704 by default).
 """
 
 import numpy as np

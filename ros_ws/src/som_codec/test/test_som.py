@@ -88,7 +88,7 @@ def test_codec_groups_and_round_trip(tmp_path):
     for m in ('language', 'vision', 'motor'):
         getattr(cfg, m).epochs = 2
     codec = Codec.fit(steps, cfg, log=None)
-    assert codec.io_size == 81 + 64 + 576 == 721
+    assert codec.io_size == 64 + 64 + 576 == 704  # the paper's IO layer size
     code = codec.encode(steps[0])
     for group in codec.groups.values():
         np.testing.assert_allclose(code[:, group].sum(-1), 1.0, atol=1e-9)
