@@ -211,7 +211,8 @@ class BPTT(torch.autograd.Function):
         wt = wm.T
         U = targets.new_empty(steps, batch, n)           # potentials u(0..T-1)
         X = targets.new_empty(steps - 1, batch, n)       # inputs x(0..T-2)
-        Y = targets.new_empty(steps - 1, batch, io)      # y(1..T-1)
+        LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1)
+        Y = torch.empty_like(LP)                         # y(1..T-1)
         U[0, :, :io] = 0
         U[0, :, io:] = context0
         X[0, :, :io] = targets[:, 0]
@@ -222,13 +223,11 @@ class BPTT(torch.autograd.Function):
             torch.addmm(b, X[t], wt, out=pre)
             torch.lerp(U[t], pre, inv_tau, out=U[t + 1])
             for a, z, size in runs:                      # softmax groups of one size in one call
-                torch.softmax(U[t + 1, :, a:z].unflatten(-1, (-1, size)), -1,
-                              out=Y[t, :, a:z].unflatten(-1, (-1, size)))
+                torch.log_softmax(U[t + 1, :, a:z].unflatten(-1, (-1, size)), -1,
+                                  out=LP[t, :, a:z].unflatten(-1, (-1, size)))
+            torch.exp(LP[t], out=Y[t])
             if t + 1 < steps - 1:
                 torch.lerp(Y[t], targets[:, t + 1], r, out=X[t + 1, :, :io])
-        LP = torch.empty_like(Y)                         # log y(1..T-1), all steps in one call per run
-        for a, z, size in runs:
-            torch.log_softmax(U[1:, :, a:z].unflatten(-1, (-1, size)), -1, out=LP[..., a:z].unflatten(-1, (-1, size)))
         log_pred = LP.transpose(0, 1)
         cross = -(targets[:, 1:] * log_pred).sum() / batch
         ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
@@ -250,34 +249,31 @@ class BPTT(torch.autograd.Function):
             torch.mul(Y[..., a:z], target[..., a:z].sum(-1, keepdim=True), out=loss_grad[..., a:z])
         loss_grad.sub_(target).mul_(grad_cross / batch)
         sig_grad = X[..., io:] * (1 - X[..., io:])       # sigmoid'(u_ctx(t)), t = 0..T-2
-        # The adjoint g(t) = dL/du(t), kept for every step: G[t] = g(t+1). With k = 1/tau,
-        # dL/dx(t) = (k g(t+1)) W, so the rows of W are scaled by k once instead of g every step.
-        G = X.new_empty(steps - 1, batch, n)
-        G[-1, :, :io] = loss_grad[-1]
-        G[-1, :, io:] = 0
-        g0 = X.new_empty(batch, n - io)                  # g(0), context part: the initial state's gradient
-        w_k = inv_tau[:, None] * wm
-        y_fed = Y * (1 - r)                              # dx(t)/dy(t): (1 - r), a number or one per IO unit
-        group_of = torch.cat([torch.full((z - a,), i) for i, (a, z) in enumerate(groups)])
-        one_hot = torch.nn.functional.one_hot(group_of, len(groups)).to(Y.dtype)   # (io, groups)
-        dx, p = X.new_empty(batch, n), Y.new_empty(batch, io)
-        sums, spread = Y.new_empty(batch, len(groups)), Y.new_empty(batch, io)
-        keep_io, keep_ctx = keep[:io], keep[io:]
+        D = X.new_empty(steps - 1, batch, n)             # d(t) = k * g(t+1)
+        g = X.new_zeros(batch, n)                        # g(t) = dL/du(t), from t = T-1 down
+        g[:, :io] = loss_grad[steps - 2]
+        dx, p = torch.empty_like(g), torch.empty_like(Y[0])
+        runs = _equal_runs(groups)
+        sums = {size: Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs}
         for t in range(steps - 2, -1, -1):
-            torch.mm(G[t], w_k, out=dx)                  # dL/dx(t)
-            g_ctx = G[t - 1, :, io:] if t >= 1 else g0
-            torch.mul(G[t, :, io:], keep_ctx, out=g_ctx)
-            g_ctx.addcmul_(dx[:, io:], sig_grad[t])
+            d = torch.mul(g, inv_tau, out=D[t])
+            torch.mm(d, wm, out=dx)                      # dL/dx(t)
+            g.mul_(keep)
+            g[:, io:].addcmul_(dx[:, io:], sig_grad[t])
             if t >= 1:                                   # x_io(t) = (1 - r) y(t) + r y*(t): softmax backward
-                torch.mul(dx[:, :io], y_fed[t - 1], out=p)
-                torch.mm(p, one_hot, out=sums)           # per softmax group
-                torch.index_select(sums, 1, group_of, out=spread)
-                g_io = G[t - 1, :, :io]
-                torch.addcmul(loss_grad[t - 1], G[t, :, :io], keep_io, out=g_io)
-                g_io.add_(p).addcmul_(Y[t - 1], spread, value=-1)
-        flat_g = G.reshape(-1, n)
-        grad_w = (flat_g.T @ X.reshape(-1, n)) * (inv_tau[:, None] * mask)
-        return grad_w, flat_g.sum(0) * inv_tau, g0, None, None, None, None, None
+                y = Y[t - 1]
+                torch.mul(dx[:, :io], y, out=p)
+                for a, z, size in runs:
+                    pg, yg = p[:, a:z].unflatten(-1, (-1, size)), y[:, a:z].unflatten(-1, (-1, size))
+                    torch.sum(pg, -1, keepdim=True, out=sums[size])
+                    pg.addcmul_(yg, sums[size], value=-1)
+                if torch.is_tensor(r):                   # a feedback rate per unit
+                    g[:, :io].addcmul_(p, 1 - r).add_(loss_grad[t - 1])
+                else:
+                    g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
+        flat_d = D.reshape(-1, n)
+        grad_w = (flat_d.T @ X.reshape(-1, n)) * mask
+        return grad_w, flat_d.sum(0), g[:, io:], None, None, None, None, None
 
 
 def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entropy=None):
