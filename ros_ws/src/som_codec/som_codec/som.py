@@ -162,14 +162,16 @@ class SOM:
         # put the fit far outside them, so an inexact fit is kept within their range, widened by half.
         span = highs - lows
         inexact = (best_kl >= 1e-6)[:, None]
-        clipped = np.where(inexact, np.clip(out, lows - 0.5 * span, highs + 0.5 * span), out)
-        candidates = np.stack([clipped, flat_mean, self.weights[flat_p.argmax(-1)]])   # (3, n, dim)
-        kl = np.empty((3, len(flat_p)))
-        for start in range(0, len(flat_p), 2048):                # all three candidates in one call per chunk
-            rows = slice(start, start + 2048)
-            kl[:, rows] = _kl_rows(flat_p[rows], self.encode(candidates[:, rows]))
-        kl[0] = np.where(inexact[:, 0], kl[0], best_kl)
-        out = np.take_along_axis(candidates, kl.argmin(0)[None, :, None], axis=0)[0]   # first of equals
+        out = np.where(inexact, np.clip(out, lows - 0.5 * span, highs + 0.5 * span), out)
+        best = out
+        best_kl = np.where(inexact[:, 0], _kl_rows(flat_p, self.encode(out)), best_kl)
+        bmu = self.weights[flat_p.argmax(-1)]
+        for alt in (flat_mean, bmu):
+            kl = _kl_rows(flat_p, self.encode(alt))
+            better = kl < best_kl
+            best = np.where(better[:, None], alt, best)
+            best_kl = np.minimum(kl, best_kl)
+        out = best
         return out.reshape(mean.shape)
 
     def _loglinear(self, p: np.ndarray, mean: np.ndarray, floor: float, ridge: float, top: int):
