@@ -152,9 +152,8 @@ class MTRNN(nn.Module):
         r = self.feedback_rates(self.config.feedback_rate if feedback_rate is None else feedback_rate)
         if torch.is_tensor(r):
             r = r.to(targets.dtype)
-        batch, steps, _ = targets.shape
         io = self.config.n_io
-        u = self.initial_potentials(batch, sequence_ids)
+        u = self.initial_potentials(targets.shape[0], sequence_ids)
         if fused and not return_states:
             entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
             log_pred, cross = BPTT.apply(self.W, self.b, u[:, io:], targets, self.mask, self.inv_tau, r,

@@ -120,8 +120,7 @@ def _physics_tables(plan, by) -> list[str]:
             continue
         md += [f'By {key}, over all held-out sets:', '']
         md += _table([key, 'MTRNN', 'LSTM', 'GRU', 'CTRNN'],
-                     [[n, *(_pct(sum(per[k][key].get(n, [])), len(per[k][key].get(n, []))) for k in kinds)]
-                      for n in names])
+                     [[n, *(_pct(sum(a), len(a)) for a in (per[k][key].get(n, []) for k in kinds))] for n in names])
     return md
 
 

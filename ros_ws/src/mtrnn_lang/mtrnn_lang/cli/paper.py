@@ -57,9 +57,7 @@ def run(args) -> int:
     if args.quick:
         plan.locations = tuple(sorted(set(datasets['9x9'].locations)))[:1]
     all_jobs = jobs(plan)
-    todo = all_jobs
-    if args.only:
-        todo = [j for j in todo if j.experiment in args.only]
+    todo = [j for j in all_jobs if j.experiment in args.only] if args.only else all_jobs
     timing_path = args.out / 'timing.json'
     timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
     start = time.perf_counter()
