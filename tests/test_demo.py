@@ -3,7 +3,7 @@
 import pytest
 from conftest import mtrnn_lang
 
-from mtrnn_lang.cli.demo import SHIPPED
+from mtrnn_lang.cli.demo import DEMO_LOCATION, SHIPPED
 
 pytestmark = pytest.mark.graph
 
@@ -18,6 +18,14 @@ def test_demo_runs_the_graph_and_reports_the_verdict_with_pictures(ros_env, tmp_
     for name in ('lift_ball_end.png', 'lift_ball_frames.png'):
         assert (tmp_path / name).exists(), r.stdout
         assert (tmp_path / name).read_bytes()[:4] == b'\x89PNG'
+
+
+def test_the_shipped_network_lifts_the_ball_at_the_demo_location():
+    # The demo's action performed in-process (as `evaluate --physics`): deterministic, unlike the graph's timing.
+    from mtrnn_lang.dictionary import load
+    from mtrnn_lang.physics import success_rates
+    [outcome] = success_rates(SHIPPED, [('lift', 'ball')], load('9x9'), locations=[DEMO_LOCATION], progress=False)
+    assert outcome.achieved, outcome.effect
 
 
 def test_demo_rejects_a_bad_command_before_starting_anything(ros_env, tmp_path):

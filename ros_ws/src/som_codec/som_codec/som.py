@@ -16,11 +16,12 @@ probabilities are linear in x: log p_j + ||w_j||^2 / T = (2/T) w_j . x + c.
 A least-squares fit over the units that carry the distribution (weighted by
 p_j, with a small ridge towards the probability-weighted prototype mean)
 recovers x; for a code that ``encode`` made it is exact up to rounding, so the
-codec does not bound the system's accuracy. For a distribution that no value
-encodes to exactly (a network's imperfect output), the decoder keeps whichever
-of the fit, the weighted mean and the best unit's prototype has the code
-closest to p. ``decode(p, method='mean')`` gives the plain probability-weighted
-prototypes.
+codec does not bound the system's accuracy. That exactness rests on the small
+probabilities far from the peak, which a network's imperfect output does not
+reproduce; such a distribution (one that no value encodes to) is fitted over
+its few most probable units only, with a stronger ridge, and kept within their
+range widened by half. ``decode(p, method='mean')`` gives the plain
+probability-weighted prototypes.
 
 Saved as .npz (no pickle) with a format version; loading checks it.
 """
@@ -34,6 +35,16 @@ from pathlib import Path
 import numpy as np
 
 FORMAT_VERSION = 1
+
+# The log-linear decode (SOM.decode). A code that encode() made is fitted exactly over its EXACT_TOP
+# most probable units; an imperfect one over its LOCAL_TOP units, with a ridge towards their mean.
+# Measured on the shipped network's closed-loop outputs (9x9, set 1 held out, every third sequence),
+# the motor RMS against the demonstrations was 0.035 with the exact fit for every distribution (and,
+# where inexact, whichever of it, the weighted mean and the best unit's prototype had the code closest
+# in KL) and 0.028 with the local fit; over the last 30 steps of lift 0.060 and 0.030. In physics,
+# lift ball, grasp cup and push car at 6 locations each: 3/18 and 11/18.
+EXACT_TOP, EXACT_RIDGE = 96, 1e-10
+LOCAL_TOP, LOCAL_RIDGE = 12, 1e-3
 
 
 class SomFileError(ValueError):
@@ -133,12 +144,15 @@ class SOM:
         p = np.exp(logits)
         return p / p.sum(-1, keepdims=True)
 
-    def decode(self, p: np.ndarray, method: str = 'loglinear', floor: float = 1e-12, ridge: float = 1e-10,
-               top: int = 96) -> np.ndarray:
+    def decode(self, p: np.ndarray, method: str = 'loglinear', floor: float = 1e-12) -> np.ndarray:
         """Values (..., dim) whose code is (closest to) the distribution ``p`` (..., units).
 
-        The log-linear fit uses the ``top`` most probable units above ``floor``
-        times the largest probability.
+        'loglinear': a code that encode() made decodes exactly, by the log-linear fit over its
+        EXACT_TOP most probable units (above ``floor`` times the largest probability). Any other
+        distribution (an imperfect network output) decodes by the same fit over only its LOCAL_TOP
+        most probable units, ridge-regularised towards their weighted mean and kept within their
+        range widened by half: the small probabilities far from the peak pin the exact value down,
+        and a network does not reproduce them. 'mean': the probability-weighted prototypes.
         """
         p = np.asarray(p, dtype=np.float64)
         mean = (p / p.sum(-1, keepdims=True)) @ self.weights
@@ -148,31 +162,20 @@ class SOM:
             raise ValueError(f"decode method must be 'loglinear' or 'mean', not {method!r}")
         flat_p = p.reshape(-1, self.units)
         flat_mean = mean.reshape(-1, self.dim)
-        out, lows, highs = flat_mean.copy(), flat_mean.copy(), flat_mean.copy()   # lows/highs: units used
+        out = np.empty_like(flat_mean)
         for start in range(0, len(flat_p), 2048):                # batched, in chunks of bounded memory
             rows = slice(start, start + 2048)
-            out[rows], lows[rows], highs[rows] = self._loglinear(flat_p[rows], flat_mean[rows], floor, ridge, top)
-        # A distribution no value encodes to (an imperfect network output) can put the fit anywhere:
-        # of the fit, the weighted mean and the best unit's prototype, keep the one whose own code
-        # is closest to p (KL). For a code that encode() made, that is the fit, exactly.
-        best_kl = _kl_rows(flat_p, self.encode(out))
-        if best_kl.max() < 1e-6:   # every row is a code that encode() made: the fit is exact
-            return out.reshape(mean.shape)
-        # The value lies among the units that carry its probability; an imperfect distribution can
-        # put the fit far outside them, so an inexact fit is kept within their range, widened by half.
-        span = highs - lows
-        inexact = (best_kl >= 1e-6)[:, None]
-        out = np.where(inexact, np.clip(out, lows - 0.5 * span, highs + 0.5 * span), out)
-        best = out
-        best_kl = np.where(inexact[:, 0], _kl_rows(flat_p, self.encode(out)), best_kl)
-        bmu = self.weights[flat_p.argmax(-1)]
-        for alt in (flat_mean, bmu):
-            kl = _kl_rows(flat_p, self.encode(alt))
-            better = kl < best_kl
-            best = np.where(better[:, None], alt, best)
-            best_kl = np.minimum(kl, best_kl)
-        out = best
+            out[rows] = self._decode_rows(flat_p[rows], flat_mean[rows], floor)
         return out.reshape(mean.shape)
+
+    def _decode_rows(self, p: np.ndarray, mean: np.ndarray, floor: float) -> np.ndarray:
+        out, _, _ = self._loglinear(p, mean, floor, EXACT_RIDGE, EXACT_TOP)
+        inexact = _kl_rows(p, self.encode(out)) >= 1e-6        # not a code that encode() made
+        if inexact.any():
+            fit, lows, highs = self._loglinear(p[inexact], mean[inexact], floor, LOCAL_RIDGE, LOCAL_TOP)
+            span = highs - lows
+            out[inexact] = np.clip(fit, lows - 0.5 * span, highs + 0.5 * span)
+        return out
 
     def _loglinear(self, p: np.ndarray, mean: np.ndarray, floor: float, ridge: float, top: int):
         """The weighted, ridge-regularised log-linear fit of rows ``p`` (n, units), all rows at once.

@@ -43,6 +43,27 @@ def test_decode_inverts_encode(som, square):
         som.decode(som.encode(x[:1]), method='mode')
 
 
+def test_an_imperfect_code_decodes_near_its_value():
+    # 5-d values around a 2-d sheet, as joint postures are: the small probabilities far from the
+    # peak pin an exact code's value down, and an imperfect code (a network's output) gets them wrong.
+    rng = np.random.default_rng(2)
+    u = rng.uniform(0, 1, (4000, 2))
+    x = np.column_stack([u, 0.5 + 0.3 * np.sin(3 * u[:, :1]), 0.2 + 0.5 * u[:, 1:] * u[:, :1],
+                         rng.uniform(0.3, 0.7, (4000, 1))])
+    som = SOM.fit(x, SomConfig(rows=12, cols=12, epochs=15))
+    t = x[:300]
+    assert som.decode_rms(t) < 1e-3
+    p = som.encode(t) * np.exp(np.random.default_rng(3).normal(0, 0.3, (300, som.units)))
+    p /= p.sum(-1, keepdims=True)
+    rms = lambda d: np.sqrt(((d - t) ** 2).mean())   # noqa: E731
+    local = rms(som.decode(p))
+    mean = p @ som.weights
+    everywhere, _, _ = som._loglinear(p, mean, 1e-12, 1e-10, som.units)   # the exact fit over all units
+    assert local < rms(everywhere) / 3
+    assert local < rms(mean)
+    assert local < 0.06
+
+
 def test_the_same_seed_gives_the_same_map(square):
     a = SOM.fit(square, SomConfig(rows=6, cols=6, epochs=3, seed=4))
     b = SOM.fit(square, SomConfig(rows=6, cols=6, epochs=3, seed=4))

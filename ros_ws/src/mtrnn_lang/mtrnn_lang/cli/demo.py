@@ -16,11 +16,16 @@ import time
 from pathlib import Path
 
 SHIPPED = Path(__file__).resolve().parent.parent / 'data' / 'demo_checkpoint.pt'
+# The shipped network (set 1 held out) lifts the ball at locations 0 and 4 of 6 in physics; at 4
+# with the larger margin (6.0-6.9 cm raised over three runs of the graph, 5 cm needed).
+DEMO_LOCATION = 4
 
 
 def add_arguments(parser):
     parser.add_argument('text', nargs='?', default='lift the ball', help='command (default: "%(default)s")')
-    parser.add_argument('--location', type=int, default=2, help='object location 0-5 (default: %(default)s)')
+    parser.add_argument('--location', type=int, default=DEMO_LOCATION,
+                        help='object location 0-5, 0-2 on the right, 3-5 on the left (default: %(default)s, '
+                             'where the shipped network lifts the ball; see the README for the others)')
     parser.add_argument('--checkpoint', type=Path, default=SHIPPED,
                         help='RUN/checkpoint.pt from `mtrnn-lang train` (default: the shipped demo checkpoint)')
     parser.add_argument('--out', type=Path, default=Path('out/demo'), help='pictures, logs and the graph params')
