@@ -46,8 +46,9 @@ class MTRNNController:
         if not isinstance(m, MTRNN):                          # a baseline network: torch, step by step
             self._u = m.initial_state(1)
             return
-        # One step is a 1 x N product: numpy does it without torch's per-op overhead (same equations).
-        self._wt = m.weights().detach().double().numpy().copy()
+        # One step is a 1 x N product: numpy does it without torch's per-op overhead (same equations),
+        # in float32 as the network was trained (the weights are 3 MB instead of 6, read every step).
+        self._wt = m.weights().detach().float().numpy().copy()
         self._b = m.b.detach().double().numpy()
         self._inv_tau = m.inv_tau.double().numpy()
         self._u = m.initial_potentials(1).detach().double().numpy()[0]
@@ -76,7 +77,7 @@ class MTRNNController:
     def _mtrnn_step(self) -> np.ndarray:
         io_n = self.model.config.n_io
         ctx = 1.0 / (1.0 + np.exp(-self._u[io_n:]))
-        pre = np.concatenate([self._x, ctx]) @ self._wt + self._b
+        pre = np.concatenate([self._x, ctx]).astype(np.float32) @ self._wt + self._b
         self._u = self._u + self._inv_tau * (pre - self._u)
         out = np.empty(io_n)
         for a, b in self.model.groups:                       # softmax within each SOM group

@@ -192,19 +192,23 @@ class SOM:
         pu = np.take_along_axis(p, use, axis=1)                                   # (n, k)
         keep = pu > floor * p.max(1, keepdims=True)
         W = self.weights[use]                                                     # (n, k, dim)
-        A = np.concatenate([2 * W / T, np.ones((n, k, 1))], axis=2)               # unknowns: x (dim), c
-        y = np.where(keep, np.log(np.where(keep, pu, 1.0)), 0.0) + self._sq[use] / T
-        sw = np.where(keep, np.sqrt(pu / pu.max(1, keepdims=True)), 0.0)[..., None]
+        A = np.empty((n, k, self.dim + 1))                                        # unknowns: x (dim), c
+        A[..., :-1] = W * (2 / T)
+        A[..., -1] = 1.0
+        y = np.log(np.where(keep, pu, 1.0)) + self._sq[use] / T
+        weight = np.where(keep, pu / pu.max(1, keepdims=True), 0.0)[..., None]
+        # The normal equations of the weighted least squares: one small solve per row.
+        weighted = A * weight
+        normal = np.swapaxes(weighted, 1, 2) @ A                                  # (n, dim + 1, dim + 1)
+        rhs = (weighted * y[..., None]).sum(1)                                    # (n, dim + 1)
         lam = ridge * ((A[..., :-1] ** 2) * keep[..., None]).sum((1, 2)) / self.dim   # (n,)
-        ridge_rows = np.sqrt(lam)[:, None, None] * np.eye(self.dim, self.dim + 1)[None]
-        M = np.concatenate([sw * A, ridge_rows], axis=1)                          # (n, k + dim, dim + 1)
-        b = np.concatenate([sw[..., 0] * y, np.sqrt(lam)[:, None] * mean], axis=1)
-        q, r = np.linalg.qr(M)
-        fit = np.linalg.solve(r, np.einsum('nij,ni->nj', q, b)[..., None])[..., 0][:, :-1]
+        diag = np.arange(self.dim)
+        normal[:, diag, diag] += lam[:, None]
+        rhs[:, :-1] += lam[:, None] * mean
+        fit = np.linalg.solve(normal, rhs[..., None])[..., 0][:, :-1]
         enough = keep.sum(1) > 1
-        masked = np.where(keep[..., None], W, np.nan)
-        with np.errstate(all='ignore'):
-            lows, highs = np.nanmin(masked, axis=1), np.nanmax(masked, axis=1)
+        lows = np.where(keep[..., None], W, np.inf).min(1)
+        highs = np.where(keep[..., None], W, -np.inf).max(1)
         fit = np.where(enough[:, None], fit, mean)
         return fit, np.where(enough[:, None], lows, mean), np.where(enough[:, None], highs, mean)
 
