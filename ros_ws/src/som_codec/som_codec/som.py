@@ -19,8 +19,8 @@ recovers x; for a code that ``encode`` made it is exact up to rounding, so the
 codec does not bound the system's accuracy. That exactness rests on the small
 probabilities far from the peak, which a network's imperfect output does not
 reproduce; such a distribution (one that no value encodes to) is fitted over
-its few most probable units only, with a stronger ridge, and kept within their
-range widened by half. ``decode(p, method='mean')`` gives the plain
+its few most probable units only, with a stronger ridge, and kept within
+their range widened by half. ``decode(p, method='mean')`` gives the plain
 probability-weighted prototypes.
 
 Saved as .npz (no pickle) with a format version; loading checks it.
@@ -37,12 +37,13 @@ import numpy as np
 FORMAT_VERSION = 1
 
 # The log-linear decode (SOM.decode). A code that encode() made is fitted exactly over its EXACT_TOP
-# most probable units; an imperfect one over its LOCAL_TOP units, with a ridge towards their mean.
+# most probable units; an imperfect one over its LOCAL_TOP units, with a ridge towards the
+# probability-weighted mean of all prototypes.
 # Measured on the shipped network's closed-loop outputs (9x9, set 1 held out, every third sequence),
 # the motor RMS against the demonstrations was 0.035 with the exact fit for every distribution (and,
 # where inexact, whichever of it, the weighted mean and the best unit's prototype had the code closest
 # in KL) and 0.028 with the local fit; over the last 30 steps of lift 0.060 and 0.030. In physics,
-# lift ball, grasp cup and push car at 6 locations each: 3/18 and 11/18.
+# lift ball, grasp cup and push car at 6 locations each: 3/18 and 10/18.
 EXACT_TOP, EXACT_RIDGE = 96, 1e-10
 LOCAL_TOP, LOCAL_RIDGE = 12, 1e-3
 
@@ -150,8 +151,8 @@ class SOM:
         'loglinear': a code that encode() made decodes exactly, by the log-linear fit over its
         EXACT_TOP most probable units (above ``floor`` times the largest probability). Any other
         distribution (an imperfect network output) decodes by the same fit over only its LOCAL_TOP
-        most probable units, ridge-regularised towards their weighted mean and kept within their
-        range widened by half: the small probabilities far from the peak pin the exact value down,
+        most probable units, ridge-regularised towards the probability-weighted prototypes and kept
+        within those units' range widened by half: the small probabilities far from the peak pin the exact value down,
         and a network does not reproduce them. 'mean': the probability-weighted prototypes.
         """
         p = np.asarray(p, dtype=np.float64)

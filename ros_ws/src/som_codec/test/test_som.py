@@ -55,7 +55,8 @@ def test_an_imperfect_code_decodes_near_its_value():
     assert som.decode_rms(t) < 1e-3
     p = som.encode(t) * np.exp(np.random.default_rng(3).normal(0, 0.3, (300, som.units)))
     p /= p.sum(-1, keepdims=True)
-    rms = lambda d: np.sqrt(((d - t) ** 2).mean())   # noqa: E731
+    def rms(decoded):
+        return np.sqrt(((decoded - t) ** 2).mean())
     local = rms(som.decode(p))
     mean = p @ som.weights
     everywhere, _, _ = som._loglinear(p, mean, 1e-12, 1e-10, som.units)   # the exact fit over all units
