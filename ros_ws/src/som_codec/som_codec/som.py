@@ -170,48 +170,53 @@ class SOM:
         return out.reshape(mean.shape)
 
     def _decode_rows(self, p: np.ndarray, mean: np.ndarray, floor: float) -> np.ndarray:
-        out, _, _ = self._loglinear(p, mean, floor, EXACT_RIDGE, EXACT_TOP)
+        out = self._loglinear(p, mean, floor, EXACT_RIDGE, EXACT_TOP)
         inexact = _kl_rows(p, self.encode(out)) >= 1e-6        # not a code that encode() made
         if inexact.any():
-            fit, lows, highs = self._loglinear(p[inexact], mean[inexact], floor, LOCAL_RIDGE, LOCAL_TOP)
-            span = highs - lows
-            out[inexact] = np.clip(fit, lows - 0.5 * span, highs + 0.5 * span)
+            out[inexact] = self._loglinear(p[inexact], mean[inexact], floor, LOCAL_RIDGE, LOCAL_TOP, widen=0.5)
         return out
 
-    def _loglinear(self, p: np.ndarray, mean: np.ndarray, floor: float, ridge: float, top: int):
+    def _loglinear(self, p: np.ndarray, mean: np.ndarray, floor: float, ridge: float, top: int,
+                   widen: float | None = None) -> np.ndarray:
         """The weighted, ridge-regularised log-linear fit of rows ``p`` (n, units), all rows at once.
 
         log p_u = -|x - w_u|^2 / T + c is linear in (x, c): over the ``top`` most probable units
         above ``floor`` times the largest, weighted by p, with a ridge towards the weighted mean.
-        Units left out get weight 0. Rows with at most one such unit keep the mean.
-        Returns the fit and the per-dimension range of the units it used.
+        Units left out get weight 0. Rows with at most one such unit keep the mean. With ``widen``,
+        the fit is kept within the per-dimension range of the units it used, widened by that
+        fraction of the range on each side.
         """
         n, T = len(p), self.temperature
         k = min(top, self.units)
         use = np.argpartition(p, self.units - k, axis=1)[:, self.units - k:] if k < self.units \
             else np.broadcast_to(np.arange(self.units), (n, k))
         pu = np.take_along_axis(p, use, axis=1)                                   # (n, k)
-        keep = pu > floor * p.max(1, keepdims=True)
+        peak = pu.max(1, keepdims=True)                                           # the top units hold the peak
+        keep = pu > floor * peak
         W = self.weights[use]                                                     # (n, k, dim)
         A = np.empty((n, k, self.dim + 1))                                        # unknowns: x (dim), c
         A[..., :-1] = W * (2 / T)
         A[..., -1] = 1.0
-        y = np.log(np.where(keep, pu, 1.0)) + self._sq[use] / T
-        weight = np.where(keep, pu / pu.max(1, keepdims=True), 0.0)[..., None]
+        sq = self._sq[use]                                                        # |w_u|^2
+        y = np.log(np.where(keep, pu, 1.0)) + sq / T
+        weight = np.where(keep, pu / peak, 0.0)[..., None]
         # The normal equations of the weighted least squares: one small solve per row.
         weighted = A * weight
         normal = np.swapaxes(weighted, 1, 2) @ A                                  # (n, dim + 1, dim + 1)
         rhs = (weighted * y[..., None]).sum(1)                                    # (n, dim + 1)
-        lam = ridge * ((A[..., :-1] ** 2) * keep[..., None]).sum((1, 2)) / self.dim   # (n,)
+        lam = ridge * (4 / T ** 2) * (sq * keep).sum(1) / self.dim                # |2 w_u / T|^2 over kept units
         diag = np.arange(self.dim)
         normal[:, diag, diag] += lam[:, None]
         rhs[:, :-1] += lam[:, None] * mean
         fit = np.linalg.solve(normal, rhs[..., None])[..., 0][:, :-1]
-        enough = keep.sum(1) > 1
+        enough = (keep.sum(1) > 1)[:, None]
+        fit = np.where(enough, fit, mean)
+        if widen is None:
+            return fit
         lows = np.where(keep[..., None], W, np.inf).min(1)
         highs = np.where(keep[..., None], W, -np.inf).max(1)
-        fit = np.where(enough[:, None], fit, mean)
-        return fit, np.where(enough[:, None], lows, mean), np.where(enough[:, None], highs, mean)
+        span = highs - lows
+        return np.where(enough, np.clip(fit, lows - widen * span, highs + widen * span), fit)
 
     # -- metrics -----------------------------------------------------------------------------------
     def quantisation_error(self, x: np.ndarray) -> float:

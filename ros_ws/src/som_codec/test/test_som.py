@@ -59,7 +59,7 @@ def test_an_imperfect_code_decodes_near_its_value():
         return np.sqrt(((decoded - t) ** 2).mean())
     local = rms(som.decode(p))
     mean = p @ som.weights
-    everywhere, _, _ = som._loglinear(p, mean, 1e-12, 1e-10, som.units)   # the exact fit over all units
+    everywhere = som._loglinear(p, mean, 1e-12, 1e-10, som.units)   # the exact fit over all units
     assert local < rms(everywhere) / 3
     assert local < rms(mean)
     assert local < 0.06
