@@ -126,7 +126,7 @@ def som_figures() -> list[Figure]:
             Figure('som.step_ms', step_ms, 'ms', '<= 1', 'encode + decode of one 43-number step, 704 units')]
 
 
-def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> list[Figure]:
+def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> list[Figure]:
     """mtrnn.epoch_vs_matmul_floor and mtrnn.controller_step_ms, at the paper's network size.
 
     One training epoch as `mtrnn-lang train` runs it (forward and BPTT over
@@ -149,7 +149,6 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> l
     opt = make_optimizer(model, tcfg, steps - 1)
     entropy = target_entropy(targets[:, 1:])      # computed once per training run, as train() does
     train_epoch(model, opt, targets[:8], tcfg, 0)  # warm-up
-    epoch = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)) for _ in range(repeats))
     n = cfg.size
     batch = tcfg.batch or sequences
     sizes = [min(batch, sequences - start) for start in range(0, sequences, batch)]
@@ -163,7 +162,12 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 2) -> l
                 a @ w.T          # forward
                 g @ w            # gradient to the inputs
                 g.T @ a          # gradient to the weights
-    floor = min(_timed(floor_run) for _ in range(repeats))
+    # Epoch and floor alternate, so that a change in the machine's speed meets both alike; best of each.
+    epochs, floors = [], []
+    for _ in range(repeats):
+        epochs.append(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)))
+        floors.append(_timed(floor_run))
+    epoch, floor = min(epochs), min(floors)
     # Controller: one network step and a motor decode, as the node does every 50 ms.
     from som_codec.codec import Codec
     from .controller import MTRNNController

@@ -22,6 +22,7 @@ large matmul over all steps; autograd's per-step graph is about 1.7x slower.
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import asdict, dataclass
 
 import torch
@@ -99,6 +100,7 @@ class MTRNN(nn.Module):
                          torch.full((cfg.n_slow,), cfg.tau_slow)])
         self.register_buffer('inv_tau', 1.0 / tau, persistent=False)
         self.groups = group_bounds(cfg.io_groups)
+        self.workspace = Workspace()   # the training pass's buffers, reused between minibatches
 
     def load_state_dict(self, state_dict, strict: bool = True, assign: bool = False):
         # Checkpoints written before mask and inv_tau were derived from the config still hold them.
@@ -157,7 +159,7 @@ class MTRNN(nn.Module):
         if fused and not return_states:
             entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
             log_pred, cross = BPTT.apply(self.W, self.b, u[:, io:], targets, self.mask, self.inv_tau, r,
-                                         tuple(self.groups))
+                                         tuple(self.groups), self.workspace)
             return log_pred, cross - entropy.mean()
         wt = self.weights()
 
@@ -190,6 +192,49 @@ class MTRNN(nn.Module):
         return (seq, torch.stack(contexts, dim=1)) if return_states else seq
 
 
+class Workspace:
+    """Buffers the training pass reuses from one minibatch to the next.
+
+    A (batch x steps x units) float32 buffer is many megabytes; allocating it fresh
+    for every minibatch costs its page faults each time (about a third of the
+    overhead above the matmuls). A pass leases the buffers in forward and gives
+    them back at the end of backward; a pass that starts while they are leased
+    (a second forward before the first one's backward) gets fresh ones. Reuse
+    cannot go unnoticed: autograd refuses a backward whose saved buffers were
+    written since (their version counter changed).
+    """
+
+    def __init__(self):
+        self._buffers: dict = {}
+        self._lease = None
+
+    def take(self, like: torch.Tensor, **shapes) -> tuple[dict, object]:
+        """Buffers of the given shapes, dtype of ``like``; and the lease (None for fresh buffers)."""
+        lease = self._lease() if self._lease is not None else None
+        if lease is not None and lease.held:
+            return {k: like.new_empty(s) for k, s in shapes.items()}, None
+        for k, s in shapes.items():
+            old = self._buffers.get(k)
+            if old is None or old.shape != s or old.dtype != like.dtype or old.device != like.device:
+                self._buffers[k] = like.new_empty(s)
+        lease = _Lease()
+        self._lease = weakref.ref(lease)
+        return {k: self._buffers[k] for k in shapes}, lease
+
+    def __deepcopy__(self, memo):
+        return Workspace()        # buffers are scratch: a copy of the network starts with none
+
+    def __getstate__(self):
+        return {}
+
+    def __setstate__(self, state):
+        self.__init__()
+
+
+class _Lease:
+    held = True
+
+
 class BPTT(torch.autograd.Function):
     """The training pass with a hand-written backward: returns (log predictions, cross-entropy).
 
@@ -198,81 +243,96 @@ class BPTT(torch.autograd.Function):
         x_io(t+1) = (1 - r) y(t+1) + r y*(t+1),   x_io(0) = y*(0)   (r a number, or one per IO unit).
     The cross-entropy -sum y* log y (summed over time and units, averaged over the
     batch) is the KL loss up to the targets' entropy. Backward runs the adjoint
-    g(t) = dL/du(t) from t = T-1 down to 0 and then forms dW = sum_t d(t)^T x(t)
-    as one matmul. Only the loss is differentiated.
+    g(t) = dL/du(t) from t = T-1 down to 0:
+        g(t) = (1 - k) g(t+1) + [(1 - r) softmax'(y(t)) dx_io(t) + dloss/du_io(t),  sigmoid'(u_ctx(t)) dx_ctx(t)]
+    with dx(t) = (k g(t+1)) W, one matmul per step against W scaled once by k (rows)
+    and 1 - r (IO columns). Then dW = k * sum_t g(t+1)^T x(t), one matmul over all
+    steps. Only the loss is differentiated.
     """
 
     @staticmethod
-    def forward(ctx, W, b, context0, targets, mask, inv_tau, r, groups):
+    def forward(ctx, W, b, context0, targets, mask, inv_tau, r, groups, workspace):
         batch, steps, io = targets.shape
         n = W.shape[0]
         wm = W * mask                                    # the masked weights, kept for backward
         wt = wm.T
-        U = targets.new_empty(steps, batch, n)           # potentials u(0..T-1)
-        X = targets.new_empty(steps - 1, batch, n)       # inputs x(0..T-2)
-        LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1)
-        Y = torch.empty_like(LP)                         # y(1..T-1)
+        buf, lease = workspace.take(targets, U=(steps, batch, n), X=(steps - 1, batch, n), Y=(steps - 1, batch, io),
+                                    pre=(batch, n),
+                                    P=(steps - 1, batch, io), G=(steps - 1, batch, n), S=(steps - 1, batch, n - io))
+        U, X, Y, pre = buf['U'], buf['X'], buf['Y'], buf['pre']    # potentials u(0..T-1), inputs x(0..T-2), y(1..T-1)
         U[0, :, :io] = 0
         U[0, :, io:] = context0
         X[0, :, :io] = targets[:, 0]
-        pre = targets.new_empty(batch, n)                # W x(t) + b
         runs = _equal_runs(groups)
+        # Every step's views made once (slicing in the loop costs as much as a small kernel).
+        u_all, u_ctx, x_all, x_ctx, x_io = U.unbind(0), U[..., io:].unbind(0), X.unbind(0), X[..., io:].unbind(0), \
+            X[..., :io].unbind(0)
+        y_all, target_t = Y.unbind(0), targets.unbind(1)
+        u_runs = [_run_views(U[1:], a, z, size) for a, z, size in runs]
+        y_runs = [_run_views(Y, a, z, size) for a, z, size in runs]
         for t in range(steps - 1):
-            torch.sigmoid(U[t, :, io:], out=X[t, :, io:])
-            torch.addmm(b, X[t], wt, out=pre)
-            torch.lerp(U[t], pre, inv_tau, out=U[t + 1])
-            for a, z, size in runs:                      # softmax groups of one size in one call
-                torch.log_softmax(U[t + 1, :, a:z].unflatten(-1, (-1, size)), -1,
-                                  out=LP[t, :, a:z].unflatten(-1, (-1, size)))
-            torch.exp(LP[t], out=Y[t])
+            torch.sigmoid(u_ctx[t], out=x_ctx[t])
+            torch.addmm(b, x_all[t], wt, out=pre)        # W x(t) + b
+            torch.lerp(u_all[t], pre, inv_tau, out=u_all[t + 1])
+            for u_run, y_run in zip(u_runs, y_runs):     # y(t+1): softmax groups of one size in one call
+                torch.softmax(u_run[t], -1, out=y_run[t])
             if t + 1 < steps - 1:
-                torch.lerp(Y[t], targets[:, t + 1], r, out=X[t + 1, :, :io])
+                torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
+        LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1), for all steps at once
+        for a, z, size in runs:
+            torch.log_softmax(U[1:, :, a:z].unflatten(-1, (-1, size)), -1, out=LP[..., a:z].unflatten(-1, (-1, size)))
         log_pred = LP.transpose(0, 1)
-        cross = -(targets[:, 1:] * log_pred).sum() / batch
+        target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
+        cross = -torch.mul(target, LP, out=buf['P']).sum() / batch
         ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
-        ctx.r, ctx.groups = r, groups
+        ctx.r, ctx.groups, ctx.lease, ctx.bufs = r, groups, lease, {k: buf[k] for k in ('G', 'S', 'P')}
         ctx.mark_non_differentiable(log_pred)
         return log_pred, cross
 
     @staticmethod
     def backward(ctx, _grad_log_pred, grad_cross):
         wm, mask, inv_tau, targets, X, Y = ctx.saved_tensors
-        r, groups = ctx.r, ctx.groups
+        r, groups, lease = ctx.r, ctx.groups, ctx.lease
         steps, batch, io = Y.shape[0] + 1, Y.shape[1], Y.shape[2]
         n = wm.shape[0]
         keep = 1 - inv_tau
-        # d(cross)/du_io(t) = (y(t) * group sum of y*(t) - y*(t)) / batch, for all t at once.
+        scale = torch.ones(n, dtype=wm.dtype)
+        scale[:io] = 1 - r                               # x_io = (1 - r) y + r y*
+        wk = wm * inv_tau[:, None] * scale               # dx(t) = g(t+1) @ wk
+        G, S, P = ctx.bufs['G'], ctx.bufs['S'], ctx.bufs['P']
+        # G[t] = g(t+1) = dL/du(t+1). Its IO part starts as d(cross)/du_io = (y * group sum of y* - y*) / batch,
+        # for all steps at once; its context part starts at 0.
         target = targets[:, 1:].transpose(0, 1)
-        loss_grad = torch.empty_like(Y)
         for a, z in groups:
-            torch.mul(Y[..., a:z], target[..., a:z].sum(-1, keepdim=True), out=loss_grad[..., a:z])
-        loss_grad.sub_(target).mul_(grad_cross / batch)
-        sig_grad = X[..., io:] * (1 - X[..., io:])       # sigmoid'(u_ctx(t)), t = 0..T-2
-        D = X.new_empty(steps - 1, batch, n)             # d(t) = k * g(t+1)
-        g = X.new_zeros(batch, n)                        # g(t) = dL/du(t), from t = T-1 down
-        g[:, :io] = loss_grad[steps - 2]
-        dx, p = torch.empty_like(g), torch.empty_like(Y[0])
+            torch.mul(Y[..., a:z], target[..., a:z].sum(-1, keepdim=True), out=G[..., a:z])
+        G[..., :io].sub_(target).mul_(grad_cross / batch)
+        G[..., io:] = 0
+        torch.mul(X[..., io:], 1 - X[..., io:], out=S)   # sigmoid'(u_ctx(t)), t = 0..T-2
         runs = _equal_runs(groups)
-        sums = {size: Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs}
-        for t in range(steps - 2, -1, -1):
-            d = torch.mul(g, inv_tau, out=D[t])
-            torch.mm(d, wm, out=dx)                      # dL/dx(t)
-            g.mul_(keep)
-            g[:, io:].addcmul_(dx[:, io:], sig_grad[t])
-            if t >= 1:                                   # x_io(t) = (1 - r) y(t) + r y*(t): softmax backward
-                y = Y[t - 1]
-                torch.mul(dx[:, :io], y, out=p)
-                for a, z, size in runs:
-                    pg, yg = p[:, a:z].unflatten(-1, (-1, size)), y[:, a:z].unflatten(-1, (-1, size))
-                    torch.sum(pg, -1, keepdim=True, out=sums[size])
-                    pg.addcmul_(yg, sums[size], value=-1)
-                if torch.is_tensor(r):                   # a feedback rate per unit
-                    g[:, :io].addcmul_(p, 1 - r).add_(loss_grad[t - 1])
-                else:
-                    g[:, :io].add_(p, alpha=1 - r).add_(loss_grad[t - 1])
-        flat_d = D.reshape(-1, n)
-        grad_w = (flat_d.T @ X.reshape(-1, n)) * mask
-        return grad_w, flat_d.sum(0), g[:, io:], None, None, None, None, None
+        dx = X.new_empty(batch, n)
+        dx_io, dx_ctx, p = dx[:, :io], dx[:, io:], P[0]
+        p_runs = [p[:, a:z].unflatten(-1, (-1, size)) for a, z, size in runs]
+        sums = [Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs]
+        g_all, g_io, g_ctx, s_all, y_all = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0), S.unbind(0), \
+            Y.unbind(0)
+        y_runs = [_run_views(Y, a, z, size) for a, z, size in runs]
+        for t in range(steps - 2, 0, -1):                # g(t) = G[t - 1] from g(t + 1) = G[t]
+            torch.mm(g_all[t], wk, out=dx)
+            g_all[t - 1].addcmul_(g_all[t], keep)
+            g_ctx[t - 1].addcmul_(dx_ctx, s_all[t])
+            torch.mul(dx_io, y_all[t - 1], out=p)        # softmax backward through y(t) = Y[t - 1]
+            for p_run, y_run, total in zip(p_runs, y_runs, sums):
+                torch.sum(p_run, -1, keepdim=True, out=total)
+                p_run.addcmul_(y_run[t - 1], total, value=-1)
+            g_io[t - 1].add_(p)
+        g1 = G[0]                                        # g(0): only its context part (the initial state) counts
+        grad_c0 = g1[:, io:] * keep[io:] + (g1 @ wk[:, io:]) * S[0]
+        flat_g = G.reshape(-1, n)
+        grad_w = (flat_g.T @ X.reshape(-1, n)) * (mask * inv_tau[:, None])
+        grad_b = flat_g.sum(0) * inv_tau
+        if lease is not None:
+            lease.held = False
+        return grad_w, grad_b, grad_c0, None, None, None, None, None, None
 
 
 def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entropy=None):
@@ -291,6 +351,11 @@ def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entrop
     if return_states:
         return log_pred, loss, torch.stack(contexts, dim=1)
     return log_pred, loss
+
+
+def _run_views(buf: torch.Tensor, a: int, z: int, size: int) -> tuple:
+    """Per step (first dimension), units a..z of ``buf`` as (batch, groups, size): one run of equal SOM groups."""
+    return buf[..., a:z].unflatten(-1, (-1, size)).unbind(0)
 
 
 def _equal_runs(groups) -> list[tuple[int, int, int]]:

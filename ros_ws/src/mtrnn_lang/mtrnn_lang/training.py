@@ -44,6 +44,8 @@ class TrainConfig:
     batch: int = 48               # sequences per update; 0 = all (full batch, as the paper)
     clip_norm: float = 50.0       # gradient norm clipped to this (0 = off); BPTT has rare huge gradients
     paper_stop: bool = False      # stop when the loss falls by less than 1e-6 over 100 epochs
+    stop_relative: float = 0.0    # > 0: stop when the mean loss of the last 100 epochs is less than this
+    #                               fraction below the 100 before (minibatch noise never meets the paper's 1e-6)
     checkpoint_every: int = 25    # epochs
     seed: int = 0
 
@@ -159,18 +161,32 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
                 board.add_scalar('loss/kl_per_step', per_step, epoch + 1)
                 board.add_scalar('learning_rate', optimizer.param_groups[0]['lr'], epoch + 1)
             last = epoch + 1 == cfg.epochs
-            stop = cfg.paper_stop and len(history) > 100 and history[-101]['loss'] - loss < 1e-6
+            stop = stopping_rule(cfg, history)
             if (epoch + 1) % cfg.checkpoint_every == 0 or last or stop:
                 save_checkpoint(ckpt, model, optimizer, epoch + 1, history, codec_arrays, cfg, meta or {})
                 f.flush()
                 if board is not None:
                     board.flush()
             if stop:
-                log(f'paper stopping rule: the loss fell by less than 1e-6 over 100 epochs (epoch {epoch + 1})')
+                log(f'{stop} (epoch {epoch + 1}, {time.perf_counter() - t0:.0f} s)')
                 break
         if board is not None:
             board.close()
     return history
+
+
+def stopping_rule(cfg: TrainConfig, history: list[dict], window: int = 100) -> str:
+    """Why training should stop now ('' to go on): the paper's rule, or the relative one, if enabled."""
+    losses = [h['loss'] for h in history]
+    if cfg.paper_stop and len(losses) > window and losses[-window - 1] - losses[-1] < 1e-6:
+        return f'paper stopping rule: the loss fell by less than 1e-6 over {window} epochs'
+    if cfg.stop_relative > 0 and len(losses) >= 2 * window:
+        before = sum(losses[-2 * window:-window]) / window
+        last = sum(losses[-window:]) / window
+        if before - last < cfg.stop_relative * before:
+            return (f'converged: the mean loss of the last {window} epochs ({last:.4f}) is less than '
+                    f'{cfg.stop_relative:.1%} below the {window} before ({before:.4f})')
+    return ''
 
 
 def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig, epoch: int,

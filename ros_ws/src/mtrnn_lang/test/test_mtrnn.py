@@ -5,7 +5,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
-from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, train
+from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, stopping_rule, train
 
 TINY = MTRNNConfig(io_groups=(3, 4), n_fast=5, n_slow=3, tau_io=2.0, tau_fast=3.0, tau_slow=7.0, init_range=0.3)
 
@@ -44,6 +44,33 @@ def test_hand_written_bptt_matches_autograd(groups, command):
         results.append([log_pred.detach(), loss.detach()] + [p.grad.clone() for p in (model.W, model.b, model.c0)])
     for fused, reference in zip(*results):
         torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-12)
+
+
+def test_reused_training_buffers_give_every_pass_its_own_gradient():
+    model = MTRNN(TINY).double()
+    first, second = _targets(seed=1).double(), _targets(seed=2).double()
+
+    def reference(targets):
+        model.zero_grad()
+        model(targets, fused=False)[1].backward()
+        return model.W.grad.clone()
+    expected = [reference(first), reference(second), reference(first) + reference(second)]
+    got = []
+    for targets in (first, second):           # one pass after another: the second reuses the first's buffers
+        model.zero_grad()
+        model(targets)[1].backward()
+        got.append(model.W.grad.clone())
+    model.zero_grad()                         # two passes before either backward: the second gets its own
+    (model(first)[1] + model(second)[1]).backward()
+    got.append(model.W.grad.clone())
+    for g, e in zip(got, expected):
+        torch.testing.assert_close(g, e, rtol=1e-10, atol=1e-12)
+    # A backward whose saved buffers a later pass overwrote is refused, not silently wrong.
+    _, loss = model(first)
+    loss.backward(retain_graph=True)
+    model(second)[1].backward()
+    with pytest.raises(RuntimeError, match='modified by an inplace operation'):
+        loss.backward()
 
 
 def test_no_weights_between_io_and_slow_context():
@@ -125,6 +152,23 @@ def test_nan_stops_training_and_keeps_the_last_good_checkpoint(tmp_path):
           progress=False, log=messages.append)
     assert any('loss became nan' in m for m in messages)
     torch.testing.assert_close(load_checkpoint(tmp_path / CHECKPOINT)['model_obj'].W, good, rtol=0, atol=0)
+
+
+def test_stopping_rules(tmp_path):
+    falling = [{'epoch': e + 1, 'loss': 100.0 * 0.999 ** e} for e in range(300)]   # 10% per 100 epochs
+    flat = falling + [{'epoch': 301 + e, 'loss': falling[-1]['loss'] * (1 - 1e-5 * e)} for e in range(200)]
+    relative = TrainConfig(stop_relative=0.02)
+    assert stopping_rule(relative, falling) == ''
+    assert stopping_rule(relative, flat).startswith('converged')
+    assert stopping_rule(relative, flat[:150]) == ''                   # needs 200 epochs to compare
+    assert stopping_rule(TrainConfig(), flat) == ''                     # both rules off by default
+    assert stopping_rule(TrainConfig(paper_stop=True), falling) == ''
+    assert stopping_rule(TrainConfig(paper_stop=True), flat + flat[-1:] * 101).startswith('paper stopping rule')
+    messages = []                                                       # and train() stops on it
+    history = train(MTRNN(TINY), _smooth(), tmp_path, TrainConfig(epochs=5000, stop_relative=0.5), {},
+                    progress=False, log=messages.append)
+    assert 200 <= len(history) < 5000 and any(m.startswith('converged') for m in messages)
+    assert load_checkpoint(tmp_path / CHECKPOINT)['epoch'] == len(history)   # the stopping epoch is saved
 
 
 def test_generation_needs_no_state_learned_for_the_combination():

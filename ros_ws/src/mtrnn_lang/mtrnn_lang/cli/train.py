@@ -22,6 +22,9 @@ def add_arguments(parser):
     parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields')
     parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
     parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
+    parser.add_argument('--stop-relative', type=float, metavar='FRACTION',
+                        help='stop when the mean loss over 100 epochs falls by less than FRACTION (e.g. 0.02) '
+                             'against the 100 before (overrides TrainConfig.stop_relative; default off)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
     parser.add_argument('--ship', type=Path, metavar='PATH',
                         help='also write the final checkpoint without optimiser state to PATH (the demo\'s)')
@@ -60,6 +63,8 @@ def run(args) -> int:
         tcfg.epochs = args.epochs
     if args.optimizer:
         tcfg.optimizer = args.optimizer
+    if args.stop_relative is not None:
+        tcfg.stop_relative = args.stop_relative
     args.out.mkdir(parents=True, exist_ok=True)
     codec_path = args.out / 'codec.npz'
     if codec_path.exists():
