@@ -195,13 +195,13 @@ class MTRNN(nn.Module):
 class Workspace:
     """Buffers the training pass reuses from one minibatch to the next.
 
-    A (batch x steps x units) float32 buffer is many megabytes; allocating it fresh
-    for every minibatch costs its page faults each time (about a third of the
-    overhead above the matmuls). A pass leases the buffers in forward and gives
-    them back at the end of backward; a pass that starts while they are leased
-    (a second forward before the first one's backward) gets fresh ones. Reuse
-    cannot go unnoticed: autograd refuses a backward whose saved buffers were
-    written since (their version counter changed).
+    A (steps x batch x units) float32 buffer is many megabytes; allocated fresh
+    for every minibatch, it costs its page faults each time. A pass leases the
+    buffers in forward and gives them back at the end of backward; a pass that
+    starts while they are leased (a second forward before the first one's
+    backward) gets fresh ones. Reuse cannot go unnoticed: autograd refuses a
+    backward whose saved buffers were written since (their version counter
+    changed).
     """
 
     def __init__(self):
@@ -221,14 +221,8 @@ class Workspace:
         self._lease = weakref.ref(lease)
         return {k: self._buffers[k] for k in shapes}, lease
 
-    def __deepcopy__(self, memo):
-        return Workspace()        # buffers are scratch: a copy of the network starts with none
-
-    def __getstate__(self):
-        return {}
-
-    def __setstate__(self, state):
-        self.__init__()
+    def __reduce__(self):
+        return Workspace, ()      # scratch: a copied or pickled network starts with no buffers
 
 
 class _Lease:

@@ -1,4 +1,7 @@
 """The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
+import pickle
+from copy import deepcopy
+
 import numpy as np
 import pytest
 import torch
@@ -71,6 +74,11 @@ def test_reused_training_buffers_give_every_pass_its_own_gradient():
     model(second)[1].backward()
     with pytest.raises(RuntimeError, match='modified by an inplace operation'):
         loss.backward()
+    for copy in (pickle.loads(pickle.dumps(model)), deepcopy(model)):   # as Ray and users copy networks
+        assert not copy.workspace._buffers
+        copy.zero_grad()
+        copy(first)[1].backward()
+        torch.testing.assert_close(copy.W.grad, expected[0], rtol=1e-10, atol=1e-12)
 
 
 def test_no_weights_between_io_and_slow_context():
