@@ -133,7 +133,7 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
     ``sequences`` x ``steps`` in minibatches of TrainConfig.batch, Adam) against
     this machine's fp32 matmul floor for the same FLOPs: per minibatch and step
     the three (batch x N) @ (N x N) products (forward, and the input and weight
-    gradients), timed back to back in the same run.
+    gradients). Epoch and floor alternate in the same run, best of ``repeats`` each.
     """
     import numpy as np
     import torch

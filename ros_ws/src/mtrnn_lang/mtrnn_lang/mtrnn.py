@@ -16,9 +16,10 @@ network's own prediction y with the target y* by the feedback rate r
 equation "energy"), here averaged over sequences.
 
 Gradients by BPTT. Training uses a hand-written backward pass (``BPTT``) that
-keeps every step's potentials and inputs and forms the weight gradient as one
-large matmul over all steps; autograd's per-step graph is about 1.7x slower.
-``forward(..., fused=False)`` is the plain autograd version it is tested against.
+keeps every step's potentials and inputs, forms the weight gradient as one
+large matmul over all steps, and reuses its buffers from one minibatch to the
+next (``Workspace``). ``forward(..., fused=False)`` is the plain autograd
+version it is tested against.
 """
 from __future__ import annotations
 
@@ -153,7 +154,7 @@ class MTRNN(nn.Module):
         """
         r = self.feedback_rates(self.config.feedback_rate if feedback_rate is None else feedback_rate)
         if torch.is_tensor(r):
-            r = r.to(targets.dtype)
+            r = r.to(targets)
         io = self.config.n_io
         u = self.initial_potentials(targets.shape[0], sequence_ids)
         if fused and not return_states:
@@ -199,9 +200,11 @@ class Workspace:
     for every minibatch, it costs its page faults each time. A pass leases the
     buffers in forward and gives them back at the end of backward; a pass that
     starts while they are leased (a second forward before the first one's
-    backward) gets fresh ones. Reuse cannot go unnoticed: autograd refuses a
-    backward whose saved buffers were written since (their version counter
-    changed).
+    backward) gets fresh ones, as does a pass under ``torch.inference_mode``.
+    Reuse cannot go unnoticed: autograd refuses a backward whose saved inputs
+    and outputs (X, Y) were written since (their version counter changed); the
+    other buffers are scratch that backward writes before it reads them. One
+    set is kept per shape (an epoch's last minibatch is usually smaller).
     """
 
     def __init__(self):
@@ -209,17 +212,23 @@ class Workspace:
         self._lease = None
 
     def take(self, like: torch.Tensor, **shapes) -> tuple[dict, object]:
-        """Buffers of the given shapes, dtype of ``like``; and the lease (None for fresh buffers)."""
+        """Buffers of the given shapes, dtype and device of ``like``; and the lease (None for fresh buffers)."""
         lease = self._lease() if self._lease is not None else None
-        if lease is not None and lease.held:
+        if (lease is not None and lease.held) or torch.is_inference_mode_enabled():
             return {k: like.new_empty(s) for k, s in shapes.items()}, None
+        out = {}
         for k, s in shapes.items():
-            old = self._buffers.get(k)
-            if old is None or old.shape != s or old.dtype != like.dtype or old.device != like.device:
-                self._buffers[k] = like.new_empty(s)
+            key = (k, tuple(s), like.dtype, like.device)
+            if key not in self._buffers:
+                self._buffers[key] = like.new_empty(s)
+            out[k] = self._buffers[key]
         lease = _Lease()
         self._lease = weakref.ref(lease)
-        return {k: self._buffers[k] for k in shapes}, lease
+        return out, lease
+
+    def clear(self) -> None:
+        """Drop the buffers (training ends with this; at full batch they are most of a gigabyte)."""
+        self._buffers.clear()
 
     def __reduce__(self):
         return Workspace, ()      # scratch: a copied or pickled network starts with no buffers
@@ -238,10 +247,10 @@ class BPTT(torch.autograd.Function):
     The cross-entropy -sum y* log y (summed over time and units, averaged over the
     batch) is the KL loss up to the targets' entropy. Backward runs the adjoint
     g(t) = dL/du(t) from t = T-1 down to 0:
-        g(t) = (1 - k) g(t+1) + [(1 - r) softmax'(y(t)) dx_io(t) + dloss/du_io(t),  sigmoid'(u_ctx(t)) dx_ctx(t)]
+        g(t) = (1 - k) g(t+1) + [softmax'(y(t)) ((1 - r) dx_io(t)) + dloss/du_io(t),  sigmoid'(u_ctx(t)) dx_ctx(t)]
     with dx(t) = (k g(t+1)) W, one matmul per step against W scaled once by k (rows)
-    and 1 - r (IO columns). Then dW = k * sum_t g(t+1)^T x(t), one matmul over all
-    steps. Only the loss is differentiated.
+    and 1 - r (IO columns). Then dW = mask * k * sum_t g(t+1)^T x(t), one matmul
+    over all steps. Only the loss is differentiated.
     """
 
     @staticmethod
@@ -259,9 +268,8 @@ class BPTT(torch.autograd.Function):
         X[0, :, :io] = targets[:, 0]
         runs = _equal_runs(groups)
         # Every step's views made once (slicing in the loop costs as much as a small kernel).
-        u_all, u_ctx, x_all, x_ctx, x_io = U.unbind(0), U[..., io:].unbind(0), X.unbind(0), X[..., io:].unbind(0), \
-            X[..., :io].unbind(0)
-        y_all, target_t = Y.unbind(0), targets.unbind(1)
+        u_all, u_ctx, y_all, target_t = U.unbind(0), U[..., io:].unbind(0), Y.unbind(0), targets.unbind(1)
+        x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
         u_runs = [_run_views(U[1:], a, z, size) for a, z, size in runs]
         y_runs = [_run_views(Y, a, z, size) for a, z, size in runs]
         for t in range(steps - 1):
@@ -290,7 +298,7 @@ class BPTT(torch.autograd.Function):
         steps, batch, io = Y.shape[0] + 1, Y.shape[1], Y.shape[2]
         n = wm.shape[0]
         keep = 1 - inv_tau
-        scale = torch.ones(n, dtype=wm.dtype)
+        scale = wm.new_ones(n)
         scale[:io] = 1 - r                               # x_io = (1 - r) y + r y*
         wk = wm * inv_tau[:, None] * scale               # dx(t) = g(t+1) @ wk
         G, S, P = ctx.bufs['G'], ctx.bufs['S'], ctx.bufs['P']
@@ -307,8 +315,8 @@ class BPTT(torch.autograd.Function):
         dx_io, dx_ctx, p = dx[:, :io], dx[:, io:], P[0]
         p_runs = [p[:, a:z].unflatten(-1, (-1, size)) for a, z, size in runs]
         sums = [Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs]
-        g_all, g_io, g_ctx, s_all, y_all = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0), S.unbind(0), \
-            Y.unbind(0)
+        g_all, g_io, g_ctx = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0)
+        s_all, y_all = S.unbind(0), Y.unbind(0)
         y_runs = [_run_views(Y, a, z, size) for a, z, size in runs]
         for t in range(steps - 2, 0, -1):                # g(t) = G[t - 1] from g(t + 1) = G[t]
             torch.mm(g_all[t], wk, out=dx)

@@ -45,7 +45,7 @@ class TrainConfig:
     clip_norm: float = 50.0       # gradient norm clipped to this (0 = off); BPTT has rare huge gradients
     paper_stop: bool = False      # stop when the loss falls by less than 1e-6 over 100 epochs
     stop_relative: float = 0.0    # > 0: stop when the mean loss of the last 100 epochs is less than this
-    #                               fraction below the 100 before (minibatch noise never meets the paper's 1e-6)
+    #                               fraction below the 100 before (on minibatches the paper's rule fires on noise)
     checkpoint_every: int = 25    # epochs
     seed: int = 0
 
@@ -172,6 +172,8 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
                 break
         if board is not None:
             board.close()
+    if isinstance(model, MTRNN):
+        model.workspace.clear()
     return history
 
 

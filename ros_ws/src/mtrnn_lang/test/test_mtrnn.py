@@ -49,6 +49,25 @@ def test_hand_written_bptt_matches_autograd(groups, command):
         torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-12)
 
 
+def _grads(model, targets, fused):
+    model.zero_grad()
+    log_pred, loss = model(targets, fused=fused)
+    loss.backward()
+    return [log_pred.detach(), loss.detach()] + [p.grad.clone() for p in (model.W, model.b, model.c0)]
+
+
+# Two steps (the adjoint loop does not run), and a feedback rate that varies within a SOM group.
+@pytest.mark.parametrize('steps,varying_rate', [(2, False), (6, True)])
+def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, monkeypatch):
+    model = MTRNN(TINY).double()
+    targets = _targets(steps=steps).double()
+    if varying_rate:
+        rates = torch.linspace(0.0, 0.9, TINY.n_io, dtype=torch.float64)
+        monkeypatch.setattr(model, 'feedback_rates', lambda r: rates)
+    for fused, reference in zip(_grads(model, targets, True), _grads(model, targets, False)):
+        torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-12)
+
+
 def test_reused_training_buffers_give_every_pass_its_own_gradient():
     model = MTRNN(TINY).double()
     first, second = _targets(seed=1).double(), _targets(seed=2).double()
@@ -63,6 +82,10 @@ def test_reused_training_buffers_give_every_pass_its_own_gradient():
         model.zero_grad()
         model(targets)[1].backward()
         got.append(model.W.grad.clone())
+    for size in (3, 4):                       # a smaller batch between two full ones, as an epoch ends
+        model.zero_grad()
+        model(second[:size])[1].backward()
+    torch.testing.assert_close(model.W.grad, expected[1], rtol=1e-10, atol=1e-12)
     model.zero_grad()                         # two passes before either backward: the second gets its own
     (model(first)[1] + model(second)[1]).backward()
     got.append(model.W.grad.clone())
