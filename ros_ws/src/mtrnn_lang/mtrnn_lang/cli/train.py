@@ -7,7 +7,8 @@ continues exactly where the checkpoint stopped. --holdout keeps verb-noun
 combinations out: a paper set, or a YAML/JSON file of [verb, noun] pairs given
 by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field.
 Training runs for --epochs, or until --stop-relative says the loss has levelled
-off (the paper's own rule is `paper_stop: true` in the YAML). Logs: RUN/train_log.csv and TensorBoard (`tensorboard --logdir RUN`).
+off (the paper's own rule is `paper_stop: true` in the YAML).
+Logs: RUN/train_log.csv and TensorBoard (`tensorboard --logdir RUN`).
 """
 from __future__ import annotations
 
