@@ -270,8 +270,8 @@ class BPTT(torch.autograd.Function):
         # Every step's views made once (slicing in the loop costs as much as a small kernel).
         u_all, u_ctx, y_all, target_t = U.unbind(0), U[..., io:].unbind(0), Y.unbind(0), targets.unbind(1)
         x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
-        u_runs = [_run_views(U[1:], a, z, size) for a, z, size in runs]
-        y_runs = [_run_views(Y, a, z, size) for a, z, size in runs]
+        u_runs = [_grouped(U[1:], *run).unbind(0) for run in runs]
+        y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
         for t in range(steps - 1):
             torch.sigmoid(u_ctx[t], out=x_ctx[t])
             torch.addmm(b, x_all[t], wt, out=pre)        # W x(t) + b
@@ -281,8 +281,8 @@ class BPTT(torch.autograd.Function):
             if t + 1 < steps - 1:
                 torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
         LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1), for all steps at once
-        for a, z, size in runs:
-            torch.log_softmax(U[1:, :, a:z].unflatten(-1, (-1, size)), -1, out=LP[..., a:z].unflatten(-1, (-1, size)))
+        for run in runs:
+            torch.log_softmax(_grouped(U[1:], *run), -1, out=_grouped(LP, *run))
         log_pred = LP.transpose(0, 1)
         target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
         cross = -torch.mul(target, LP, out=buf['P']).sum() / batch
@@ -313,11 +313,11 @@ class BPTT(torch.autograd.Function):
         runs = _equal_runs(groups)
         dx = X.new_empty(batch, n)
         dx_io, dx_ctx, p = dx[:, :io], dx[:, io:], P[0]
-        p_runs = [p[:, a:z].unflatten(-1, (-1, size)) for a, z, size in runs]
+        p_runs = [_grouped(p, *run) for run in runs]
         sums = [Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs]
         g_all, g_io, g_ctx = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0)
         s_all, y_all = S.unbind(0), Y.unbind(0)
-        y_runs = [_run_views(Y, a, z, size) for a, z, size in runs]
+        y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
         for t in range(steps - 2, 0, -1):                # g(t) = G[t - 1] from g(t + 1) = G[t]
             torch.mm(g_all[t], wk, out=dx)
             g_all[t - 1].addcmul_(g_all[t], keep)
@@ -355,9 +355,9 @@ def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entrop
     return log_pred, loss
 
 
-def _run_views(buf: torch.Tensor, a: int, z: int, size: int) -> tuple:
-    """Per step (first dimension), units a..z of ``buf`` as (batch, groups, size): one run of equal SOM groups."""
-    return buf[..., a:z].unflatten(-1, (-1, size)).unbind(0)
+def _grouped(buf: torch.Tensor, a: int, z: int, size: int) -> torch.Tensor:
+    """Units a..z of ``buf`` (the last dimension) as (..., groups, size): one run of equal SOM groups."""
+    return buf[..., a:z].unflatten(-1, (-1, size))
 
 
 def _equal_runs(groups) -> list[tuple[int, int, int]]:

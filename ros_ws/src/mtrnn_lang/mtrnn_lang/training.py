@@ -179,7 +179,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
 
 def stopping_rule(cfg: TrainConfig, history: list[dict], window: int = 100) -> str:
     """Why training should stop now ('' to go on): the paper's rule, or the relative one, if enabled."""
-    losses = [h['loss'] for h in history]
+    losses = [h['loss'] for h in history[-2 * window - 1:]]   # all either rule looks at
     if cfg.paper_stop and len(losses) > window and losses[-window - 1] - losses[-1] < 1e-6:
         return f'paper stopping rule: the loss fell by less than 1e-6 over {window} epochs'
     if cfg.stop_relative > 0 and len(losses) >= 2 * window:
