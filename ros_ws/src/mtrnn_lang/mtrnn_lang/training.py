@@ -1,7 +1,8 @@
 """Training the MTRNN on SOM-coded demonstrations: a few small functions and one loop.
 
 A checkpoint holds everything to rebuild and resume: the MTRNN config, the SOM
-codec, the weights, the optimiser state, the epoch and the loss history. It is
+codec, the weights, the optimiser state, the epoch and the history (loss and
+training seconds so far, per epoch: the time counts on across resumes). It is
 written atomically (temporary file, then rename); a NaN or inf loss stops
 training and leaves the last good checkpoint in place. The loss goes to
 RUN/train_log.csv and to TensorBoard (RUN/tensorboard: `tensorboard --logdir RUN`).
@@ -145,7 +146,8 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         board = _tensorboard(out, start_epoch, log)
         bar = tqdm(range(start_epoch, cfg.epochs), initial=start_epoch, total=cfg.epochs, unit='epoch',
                    disable=not progress, dynamic_ncols=True)
-        t0 = time.perf_counter()
+        # Training time counts on across resumes: the checkpoint's history holds the seconds so far.
+        t0 = time.perf_counter() - (history[-1].get('seconds', 0.0) if history else 0.0)
         entropy = target_entropy(targets[:, 1:])
         for epoch in bar:
             loss = train_epoch(model, optimizer, targets, cfg, epoch, entropy)
@@ -153,8 +155,9 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
                 log(f'loss became {loss} at epoch {epoch + 1}; stopped, the last good checkpoint is {ckpt}')
                 break
             per_step = loss / (targets.shape[1] - 1)
-            history.append({'epoch': epoch + 1, 'loss': loss})
-            writer.writerow([epoch + 1, f'{loss:.6f}', f'{per_step:.6f}', f'{time.perf_counter() - t0:.2f}'])
+            seconds = time.perf_counter() - t0
+            history.append({'epoch': epoch + 1, 'loss': loss, 'seconds': seconds})
+            writer.writerow([epoch + 1, f'{loss:.6f}', f'{per_step:.6f}', f'{seconds:.2f}'])
             bar.set_postfix(loss=f'{loss:.4f}', per_step=f'{per_step:.5f}')
             if board is not None:
                 board.add_scalar('loss/kl', loss, epoch + 1)
@@ -168,7 +171,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
                 if board is not None:
                     board.flush()
             if stop:
-                log(f'{stop} (epoch {epoch + 1}, {time.perf_counter() - t0:.0f} s)')
+                log(f'{stop} (epoch {epoch + 1}, {seconds:.0f} s of training)')
                 break
         if board is not None:
             board.close()

@@ -1,4 +1,5 @@
 """The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
+import csv
 import pickle
 from copy import deepcopy
 
@@ -162,6 +163,11 @@ def test_save_load_and_resume_are_exact(tmp_path):
     resumed = MTRNN(TINY)
     h2 = train(resumed, targets, tmp_path / 'b', cfg, {}, resume=True, progress=False, log=lambda *_: None)
     assert [h['loss'] for h in h1] == [h['loss'] for h in h2]
+    seconds = [h['seconds'] for h in h2]          # the training time counts on from the checkpoint's
+    assert seconds == sorted(seconds) and seconds[10] > seconds[9] > 0
+    with open(tmp_path / 'b' / 'train_log.csv') as f:
+        logged = [float(row['seconds']) for row in csv.DictReader(f)]
+    assert len(logged) == 20 and logged == sorted(logged)
     torch.testing.assert_close(straight.W, resumed.W, rtol=0, atol=0)
     state = load_checkpoint(tmp_path / 'b' / CHECKPOINT)
     assert state['epoch'] == 20
