@@ -139,12 +139,12 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
     import torch
 
     from .mtrnn import MTRNN, MTRNNConfig, target_entropy
-    from .training import TrainConfig, make_optimizer, train_epoch
+    from .training import TrainConfig, make_optimizer, step_major, train_epoch
 
     cfg = MTRNNConfig()
     model = MTRNN(cfg)
     gen = torch.Generator().manual_seed(0)
-    targets = torch.softmax(torch.randn(sequences, steps, cfg.n_io, generator=gen), -1)
+    targets = step_major(torch.softmax(torch.randn(sequences, steps, cfg.n_io, generator=gen), -1))   # as train()
     tcfg = TrainConfig()
     opt = make_optimizer(model, tcfg, steps - 1)
     entropy = target_entropy(targets[:, 1:])      # computed once per training run, as train() does

@@ -149,6 +149,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         # Training time counts on across resumes: the checkpoint's history holds the seconds so far.
         t0 = time.perf_counter() - (history[-1].get('seconds', 0.0) if history else 0.0)
         entropy = target_entropy(targets[:, 1:])
+        targets = step_major(targets)
         for epoch in bar:
             loss = train_epoch(model, optimizer, targets, cfg, epoch, entropy)
             if not math.isfinite(loss):
@@ -194,6 +195,23 @@ def stopping_rule(cfg: TrainConfig, history: list[dict], window: int = 100) -> s
     return ''
 
 
+def step_major(targets: torch.Tensor) -> torch.Tensor:
+    """(sequence, step, unit) targets stored step-major behind the same view, as train() keeps them.
+
+    The training pass reads the targets one step at a time; a minibatch gathered from this
+    storage (``minibatch``) has contiguous steps, which makes that pass faster.
+    """
+    return targets.transpose(0, 1).contiguous().transpose(0, 1)
+
+
+def minibatch(targets: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """Sequences ``idx`` of ``targets``, gathered in the storage order the targets have."""
+    by_step = targets.transpose(0, 1)
+    if by_step.is_contiguous():   # stored step-major (step_major): gather along the sequence axis
+        return by_step.index_select(1, idx).transpose(0, 1)
+    return targets[idx]
+
+
 def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig, epoch: int,
                 entropy: torch.Tensor | None = None) -> float:
     """One pass over the sequences; returns the mean loss. ``entropy``: target_entropy(targets), cached."""
@@ -209,7 +227,7 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
     for start in range(0, n, batch):
         idx = order[start:start + batch]
         optimizer.zero_grad(set_to_none=True)
-        part = targets if batch >= n else targets[idx]   # the full batch needs no copy
+        part = targets if batch >= n else minibatch(targets, idx)
         _, loss = model(part, sequence_ids=idx, entropy=entropy[idx] if batch < n else entropy)
         loss.backward()
         if cfg.clip_norm:

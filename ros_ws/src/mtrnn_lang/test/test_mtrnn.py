@@ -57,11 +57,15 @@ def _grads(model, targets, fused):
     return [log_pred.detach(), loss.detach()] + [p.grad.clone() for p in (model.W, model.b, model.c0)]
 
 
-# Two steps (the adjoint loop does not run), and a feedback rate that varies within a SOM group.
-@pytest.mark.parametrize('steps,varying_rate', [(2, False), (6, True)])
-def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, monkeypatch):
+# Two steps (the adjoint loop does not run), a feedback rate that varies within a SOM group, and
+# targets stored step-major (as train_epoch gathers a minibatch) behind their (sequence, step) view.
+@pytest.mark.parametrize('steps,varying_rate,step_major', [(2, False, False), (6, True, False), (6, False, True)])
+def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, step_major, monkeypatch):
     model = MTRNN(TINY).double()
     targets = _targets(steps=steps).double()
+    if step_major:
+        targets = targets.transpose(0, 1).contiguous().transpose(0, 1)
+        assert not targets.is_contiguous()
     if varying_rate:
         rates = torch.linspace(0.0, 0.9, TINY.n_io, dtype=torch.float64)
         monkeypatch.setattr(model, 'feedback_rates', lambda r: rates)
