@@ -2,8 +2,9 @@
 
 One sequence is 100 steps of the 43-number layout (som_codec.layout): verb and
 noun values of the chosen dictionary, then the 41 joints normalised by their
-limits (and clipped to them: contact can push a finger slightly past its stop). Sequences are selected by verb, noun and location, and split by the
-held-out sets. A corrupt or truncated bag is named on stderr and skipped, never
+limits (and clipped to them: contact can push a finger slightly past its stop).
+Sequences are selected by verb, noun and location, and split by the held-out
+sets. A corrupt or truncated bag is named on stderr and skipped, never
 silently used.
 """
 from __future__ import annotations

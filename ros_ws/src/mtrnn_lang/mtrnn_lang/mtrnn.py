@@ -260,7 +260,7 @@ class BPTT(torch.autograd.Function):
         wm = W * mask                                    # the masked weights, kept for backward
         wt = wm.T
         buf, lease = workspace.take(targets, U=(steps, batch, n), X=(steps - 1, batch, n), Y=(steps - 1, batch, io),
-                                    pre=(batch, n), p=(batch, io),
+                                    pre=(batch, n), P=(steps - 1, batch, io),
                                     G=(steps - 1, batch, n), S=(steps - 1, batch, n - io))
         U, X, Y, pre = buf['U'], buf['X'], buf['Y'], buf['pre']    # potentials u(0..T-1), inputs x(0..T-2), y(1..T-1)
         U[0, :, :io] = 0
@@ -285,10 +285,10 @@ class BPTT(torch.autograd.Function):
             torch.log_softmax(_grouped(U[1:], *run), -1, out=_grouped(LP, *run))
         log_pred = LP.transpose(0, 1)
         target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
-        # One dot product, no temporary (reshape copies only targets that are not stored step-major).
-        cross = -torch.dot(target.reshape(-1), LP.view(-1)) / batch
+        # Multiplied, then summed pairwise: one float32 dot product over millions of terms would be off by 1e-4.
+        cross = -torch.mul(target, LP, out=buf['P']).sum() / batch
         ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
-        ctx.r, ctx.groups, ctx.lease, ctx.bufs = r, groups, lease, {k: buf[k] for k in ('G', 'S', 'p')}
+        ctx.r, ctx.groups, ctx.lease, ctx.bufs = r, groups, lease, {k: buf[k] for k in ('G', 'S', 'P')}
         ctx.mark_non_differentiable(log_pred)
         ctx.set_materialize_grads(False)                 # no zeros filled in for log_pred's gradient
         return log_pred, cross
@@ -296,6 +296,8 @@ class BPTT(torch.autograd.Function):
     @staticmethod
     def backward(ctx, _grad_log_pred, grad_cross):
         if grad_cross is None:                           # the loss was not used: nothing to differentiate
+            if ctx.lease is not None:
+                ctx.lease.held = False
             return (None,) * 9
         wm, mask, inv_tau, targets, X, Y = ctx.saved_tensors
         r, groups, lease = ctx.r, ctx.groups, ctx.lease
@@ -305,7 +307,7 @@ class BPTT(torch.autograd.Function):
         scale = wm.new_ones(n)
         scale[:io] = 1 - r                               # x_io = (1 - r) y + r y*
         wk = wm * inv_tau[:, None] * scale               # dx(t) = g(t+1) @ wk
-        G, S, p = ctx.bufs['G'], ctx.bufs['S'], ctx.bufs['p']
+        G, S, P = ctx.bufs['G'], ctx.bufs['S'], ctx.bufs['P']
         # G[t] = g(t+1) = dL/du(t+1). Its IO part starts as d(cross)/du_io = (y * group sum of y* - y*) / batch,
         # for all steps at once; its context part starts at 0.
         target = targets[:, 1:].transpose(0, 1)
@@ -317,7 +319,7 @@ class BPTT(torch.autograd.Function):
         torch.mul(X[..., io:], 1 - X[..., io:], out=S)   # sigmoid'(u_ctx(t)), t = 0..T-2
         runs = _equal_runs(groups)
         dx = X.new_empty(batch, n)
-        dx_io, dx_ctx = dx[:, :io], dx[:, io:]
+        dx_io, dx_ctx, p = dx[:, :io], dx[:, io:], P[0]
         p_runs = [_grouped(p, *run) for run in runs]
         sums = [Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs]
         g_all, g_io, g_ctx = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0)

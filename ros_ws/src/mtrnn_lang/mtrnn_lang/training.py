@@ -2,7 +2,8 @@
 
 A checkpoint holds everything to rebuild and resume: the MTRNN config, the SOM
 codec, the weights, the optimiser state, the epoch and the history (loss and
-training seconds so far, per epoch: the time counts on across resumes). It is
+training seconds so far, per epoch: the time counts on across resumes; from 0
+again for a checkpoint written before the history kept seconds). It is
 written atomically (temporary file, then rename); a NaN or inf loss stops
 training and leaves the last good checkpoint in place. The loss goes to
 RUN/train_log.csv and to TensorBoard (RUN/tensorboard: `tensorboard --logdir RUN`).
@@ -205,10 +206,10 @@ def step_major(targets: torch.Tensor) -> torch.Tensor:
 
 
 def minibatch(targets: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-    """Sequences ``idx`` of ``targets``, gathered in the storage order the targets have."""
+    """Sequences ``idx`` of ``targets``: stored step-major if the targets are (``step_major``), else as targets[idx]."""
     by_step = targets.transpose(0, 1)
-    if by_step.is_contiguous():   # stored step-major (step_major): gather along the sequence axis
-        return by_step.index_select(1, idx).transpose(0, 1)
+    if by_step.is_contiguous():   # gathered along the sequence axis, steps stay contiguous
+        return by_step.index_select(1, idx.to(targets.device)).transpose(0, 1)
     return targets[idx]
 
 

@@ -236,3 +236,15 @@ def test_command_every_step_keeps_the_command_as_input():
         y = model.log_softmax_groups(u[:, :TINY.n_io]).exp()
         torch.testing.assert_close(seq[:, t], y)
         x = torch.cat([targets[:, 0, :3], y[:, 3:]], -1)
+
+
+def test_float32_loss_is_accurate_at_training_size():
+    # The loss sums millions of float32 terms; it goes to the log and the stopping rule, so it must
+    # stay close to the float64 value (a plain float32 dot product is off by about 1e-4 here).
+    cfg = MTRNNConfig(n_fast=8, n_slow=4)
+    model = MTRNN(cfg)
+    targets = _targets(n=48, steps=100, cfg=cfg)
+    with torch.no_grad():
+        loss32 = model(targets)[1].item()
+        loss64 = deepcopy(model).double()(targets.double())[1].item()
+    assert abs(loss32 - loss64) < 1e-6 * abs(loss64), (loss32, loss64)

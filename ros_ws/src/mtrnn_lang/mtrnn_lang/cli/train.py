@@ -90,9 +90,9 @@ def run(args) -> int:
     history = train(MTRNN(mcfg), targets, args.out, tcfg, codec.arrays(),
                     meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
     if history:
-        seconds = history[-1].get('seconds', float('nan'))
-        print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]} after {seconds:.0f} s '
-              f'({seconds / 60:.1f} min) of training; '
+        seconds = history[-1].get('seconds')   # absent from checkpoints written before it was kept
+        took = f' after {seconds:.0f} s ({seconds / 60:.1f} min) of training' if seconds is not None else ''
+        print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}{took}; '
               f'checkpoint {args.out / "checkpoint.pt"}')
     if args.ship:
         from ..training import CHECKPOINT, ship_checkpoint
