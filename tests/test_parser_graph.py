@@ -23,7 +23,8 @@ def test_parser_answers_over_dds_and_survives_bad_input(ros_env, ros_node, tmp_p
             assert spin_until(ros_node, lambda: len(statuses) > n, 10), f'no answer to {text!r}'
             return statuses[n]
 
-        for bad in ['fly kite', '', 'lift\x00ball', 'x' * 10_000, 'lift push ball', '\x1b[31mlift ball', '\x7f\xff\xfe']:
+        for bad in ['fly kite', '', 'lift\x00ball', 'x' * 10_000, 'lift push ball', '\x1b[31mlift ball',
+                    '\x7f\xff\xfe']:
             reply = ask(bad)
             assert reply.level == DiagnosticStatus.ERROR and reply.message
         assert not semantic

@@ -84,7 +84,7 @@ def seated_urdf(visual: str = 'box', cache_dir: Path | None = None) -> Path:
 def _convert(src: Path, visual: str) -> str:
     tree = ET.parse(src)
     robot = tree.getroot()
-    links = {l.get('name'): l for l in robot.findall('link')}
+    links = {link.get('name'): link for link in robot.findall('link')}
     joints = robot.findall('joint')
     children: dict[str, list[ET.Element]] = {}
     for j in joints:

@@ -346,7 +346,7 @@ class ICubSim:
                 continue
             for name, body in self.objects.items():
                 touching = self.hand_contacts(name, side)
-                finger = any(l != f'{side}_hand' for l in touching)
+                finger = any(link != f'{side}_hand' for link in touching)
                 if len(touching) >= 2 and finger:
                     hand = self._link_index[f'{side}_hand']
                     hp, ho = c.getLinkState(self.robot, hand)[4:6]

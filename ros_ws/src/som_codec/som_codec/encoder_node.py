@@ -24,7 +24,8 @@ class EncoderNode(Node):
         self.pub = self.create_publisher(Float32MultiArray, '/som/code', 10)
         self.create_subscription(Float32MultiArray, '/semantic_command', self.on_command, 10)
         self.create_subscription(JointState, '/joint_states', self.on_joints, 10)
-        self.get_logger().info(f'encoding steps into {self.codec.io_size} SOM units from {self.get_parameter("codec_file").value}')
+        self.get_logger().info(f'encoding steps into {self.codec.io_size} SOM units '
+                               f'from {self.get_parameter("codec_file").value}')
 
     def on_command(self, msg):
         if len(msg.data) == 2:
