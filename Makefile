@@ -47,11 +47,12 @@ record: setup
 colcon: setup
 	cd ros_ws && ../$(BIN)/colcon build --base-paths src
 
-# SOMs and MTRNN on the recorded demonstrations, set 1 held out; resumes an interrupted run.
+# SOMs and MTRNN on the recorded demonstrations, set 1 held out, until the loss levels off (less than
+# 2% lower over 100 epochs) or for at most 2200 epochs; resumes an interrupted run.
 # The final weights, without optimiser state, become the demo's shipped checkpoint.
 DEMO_CHECKPOINT := ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt
 train: setup
-	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --epochs 1200 \
+	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --epochs 2200 --stop-relative 0.02 \
 		--ship $(DEMO_CHECKPOINT) $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
 

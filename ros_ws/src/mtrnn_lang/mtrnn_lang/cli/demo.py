@@ -17,7 +17,7 @@ from pathlib import Path
 
 SHIPPED = Path(__file__).resolve().parent.parent / 'data' / 'demo_checkpoint.pt'
 # The shipped network (set 1 held out) lifts the ball at locations 0 and 4 of 6 in physics; at 4
-# with the larger margin (6.9 cm in physics, 6.1 cm in each of three runs of the graph; 5 cm needed).
+# with the larger margin (7.2 cm in physics, 7.1 cm in each of two runs of the graph; 5 cm needed).
 DEMO_LOCATION = 4
 
 
