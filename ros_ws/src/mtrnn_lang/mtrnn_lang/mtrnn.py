@@ -285,7 +285,7 @@ class BPTT(torch.autograd.Function):
             torch.log_softmax(_grouped(U[1:], *run), -1, out=_grouped(LP, *run))
         log_pred = LP.transpose(0, 1)
         target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
-        # Multiplied, then summed pairwise: one float32 dot product over millions of terms would be off by 1e-4.
+        # Multiplied, then summed pairwise: one float32 dot product over millions of terms is off by 1e-5 or more.
         cross = -torch.mul(target, LP, out=buf['P']).sum() / batch
         ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
         ctx.r, ctx.groups, ctx.lease, ctx.bufs = r, groups, lease, {k: buf[k] for k in ('G', 'S', 'P')}
@@ -295,7 +295,7 @@ class BPTT(torch.autograd.Function):
 
     @staticmethod
     def backward(ctx, _grad_log_pred, grad_cross):
-        if grad_cross is None:                           # the loss was not used: nothing to differentiate
+        if grad_cross is None:                           # only log_pred was differentiated (gradcheck does)
             if ctx.lease is not None:
                 ctx.lease.held = False
             return (None,) * 9

@@ -9,7 +9,7 @@ import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
-from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, stopping_rule, train
+from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, step_major, stopping_rule, train
 
 TINY = MTRNNConfig(io_groups=(3, 4), n_fast=5, n_slow=3, tau_io=2.0, tau_fast=3.0, tau_slow=7.0, init_range=0.3)
 
@@ -59,12 +59,12 @@ def _grads(model, targets, fused):
 
 # Two steps (the adjoint loop does not run), a feedback rate that varies within a SOM group, and
 # targets stored step-major (as train_epoch gathers a minibatch) behind their (sequence, step) view.
-@pytest.mark.parametrize('steps,varying_rate,step_major', [(2, False, False), (6, True, False), (6, False, True)])
-def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, step_major, monkeypatch):
+@pytest.mark.parametrize('steps,varying_rate,by_step', [(2, False, False), (6, True, False), (6, False, True)])
+def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, by_step, monkeypatch):
     model = MTRNN(TINY).double()
     targets = _targets(steps=steps).double()
-    if step_major:
-        targets = targets.transpose(0, 1).contiguous().transpose(0, 1)
+    if by_step:
+        targets = step_major(targets)
         assert not targets.is_contiguous()
     if varying_rate:
         rates = torch.linspace(0.0, 0.9, TINY.n_io, dtype=torch.float64)
@@ -240,7 +240,7 @@ def test_command_every_step_keeps_the_command_as_input():
 
 def test_float32_loss_is_accurate_at_training_size():
     # The loss sums millions of float32 terms; it goes to the log and the stopping rule, so it must
-    # stay close to the float64 value (a plain float32 dot product is off by about 1e-4 here).
+    # stay close to the float64 value (a plain float32 dot product is off by about 1e-5 here).
     cfg = MTRNNConfig(n_fast=8, n_slow=4)
     model = MTRNN(cfg)
     targets = _targets(n=48, steps=100, cfg=cfg)
