@@ -16,13 +16,14 @@ network's own prediction y with the target y* by the feedback rate r
 equation "energy"), here averaged over sequences.
 
 Gradients by BPTT. Training uses a hand-written backward pass (``BPTT``) that
-keeps every step's potentials and inputs, forms the weight gradient as one
-large matmul over all steps, and reuses its buffers from one minibatch to the
-next (``Workspace``). ``forward(..., fused=False)`` is the plain autograd
+keeps every step's inputs and predictions (and the potentials of two steps
+only), forms the weight gradient as one large matmul over all steps, and
+reuses its buffers from one minibatch to the next (``Workspace``). ``forward(..., fused=False)`` is the plain autograd
 version it is tested against.
 """
 from __future__ import annotations
 
+import math
 import weakref
 from dataclasses import asdict, dataclass
 
@@ -259,30 +260,39 @@ class BPTT(torch.autograd.Function):
         n = W.shape[0]
         wm = W * mask                                    # the masked weights, kept for backward
         wt = wm.T
-        buf, lease = workspace.take(targets, U=(steps, batch, n), X=(steps - 1, batch, n), Y=(steps - 1, batch, io),
+        runs = _equal_runs(groups)
+        spans = [(a, z) for a, z, _ in runs] + [(io, n)]   # the runs of equal SOM groups, then the context
+        buf, lease = workspace.take(targets, U=(2 * batch * n,), X=(steps - 1, batch, n), Y=(steps - 1, batch, io),
                                     pre=(batch, n), P=(steps - 1, batch, io),
                                     G=(steps - 1, batch, n), S=(steps - 1, batch, n - io))
-        U, X, Y, pre = buf['U'], buf['X'], buf['Y'], buf['pre']    # potentials u(0..T-1), inputs x(0..T-2), y(1..T-1)
-        U[0, :, :io] = 0
-        U[0, :, io:] = context0
+        X, Y, pre = buf['X'], buf['Y'], buf['pre']      # inputs x(0..T-2), y(1..T-1)
+        LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1) (the caller's)
+        # The potentials of two steps only, u(t) and u(t + 1), taking turns: one contiguous (2, batch, z - a)
+        # block per span, so that a softmax reads its run without a copy and the step's data stays in cache.
+        U = _blocks(buf['U'], (2, batch), spans)
+        for u in U[:-1]:
+            u[0] = 0
+        U[-1][0] = context0
         X[0, :, :io] = targets[:, 0]
-        runs = _equal_runs(groups)
         # Every step's views made once (slicing in the loop costs as much as a small kernel).
-        u_all, u_ctx, y_all, target_t = U.unbind(0), U[..., io:].unbind(0), Y.unbind(0), targets.unbind(1)
-        x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
-        u_runs = [_grouped(U[1:], *run).unbind(0) for run in runs]
+        u_spans = [u.unbind(0) for u in U]
+        u_runs = [u.unflatten(-1, (-1, size)).unbind(0) for u, (_, _, size) in zip(U, runs)]
         y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
+        lp_runs = [_grouped(LP, *run).unbind(0) for run in runs]
+        pre_spans, k_spans = [pre[:, a:z] for a, z in spans], [inv_tau[a:z] for a, z in spans]
+        y_all, target_t = Y.unbind(0), targets.unbind(1)
+        x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
         for t in range(steps - 1):
-            torch.sigmoid(u_ctx[t], out=x_ctx[t])
+            now, later = t % 2, (t + 1) % 2
+            torch.sigmoid(u_spans[-1][now], out=x_ctx[t])
             torch.addmm(b, x_all[t], wt, out=pre)        # W x(t) + b
-            torch.lerp(u_all[t], pre, inv_tau, out=u_all[t + 1])
-            for u_run, y_run in zip(u_runs, y_runs):     # y(t+1): softmax groups of one size in one call
-                torch.softmax(u_run[t], -1, out=y_run[t])
+            for u, p, k in zip(u_spans, pre_spans, k_spans):
+                torch.lerp(u[now], p, k, out=u[later])
+            for u_run, y_run, lp_run in zip(u_runs, y_runs, lp_runs):  # y(t+1): groups of one size in one call
+                torch.softmax(u_run[later], -1, out=y_run[t])
+                torch.log_softmax(u_run[later], -1, out=lp_run[t])
             if t + 1 < steps - 1:
                 torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
-        LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1), for all steps at once (the caller's)
-        for run in runs:
-            torch.log_softmax(_grouped(U[1:], *run), -1, out=_grouped(LP, *run))
         log_pred = LP.transpose(0, 1)
         target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
         # Multiplied, then summed pairwise: one float32 dot product over millions of terms is off by 1e-5 or more.
@@ -360,6 +370,16 @@ def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entrop
     if return_states:
         return log_pred, loss, torch.stack(contexts, dim=1)
     return log_pred, loss
+
+
+def _blocks(flat: torch.Tensor, lead: tuple, spans) -> list[torch.Tensor]:
+    """``flat`` cut into one contiguous (*lead, z - a) tensor per span (a, z) of units."""
+    size = math.prod(lead)
+    out, at = [], 0
+    for a, z in spans:
+        out.append(flat[at:at + size * (z - a)].view(*lead, z - a))
+        at += size * (z - a)
+    return out
 
 
 def _grouped(buf: torch.Tensor, a: int, z: int, size: int) -> torch.Tensor:
