@@ -27,6 +27,7 @@ $(STAMP): requirements.txt requirements-nodeps.txt $(foreach p,$(PACKAGES),$(p)/
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -r requirements-nodeps.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PACKAGES),-e $(p))
 	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, pocketsphinx, mtrnn_lang, som_codec, icub_sim_bridge; from icub_sim_bridge.model import pycub_dir; pycub_dir()'
+	$(BIN)/python -m mtrnn_lang.kernel || true
 	touch $(STAMP)
 
 test: setup

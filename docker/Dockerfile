@@ -5,7 +5,7 @@
 FROM ros:jazzy-ros-base
 
 RUN apt-get update && apt-get install -y --no-install-recommends \
-        python3-pip python3-venv espeak-ng sox ros-jazzy-diagnostic-msgs ros-jazzy-trajectory-msgs \
+        python3-pip python3-venv python3-dev g++ espeak-ng sox ros-jazzy-diagnostic-msgs ros-jazzy-trajectory-msgs \
     && rm -rf /var/lib/apt/lists/*
 
 WORKDIR /ws

@@ -7,7 +7,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={PACKAGE: ['data/*.yaml', 'data/*.pt', 'config/*.yaml']},
+    package_data={PACKAGE: ['data/*.yaml', 'data/*.pt', 'config/*.yaml', '*.cpp']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),

@@ -133,11 +133,13 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
     ``sequences`` x ``steps`` in minibatches of TrainConfig.batch, Adam) against
     this machine's fp32 matmul floor for the same FLOPs: per minibatch and step
     the three (batch x N) @ (N x N) products (forward, and the input and weight
-    gradients). Epoch and floor alternate in the same run, best of ``repeats`` each.
+    gradients). Epoch and floor alternate in the same run, best of ``repeats`` each. The detail
+    also gives the epoch with the fused kernel's fallback, the training pass as PyTorch ops.
     """
     import numpy as np
     import torch
 
+    from . import kernel
     from .mtrnn import MTRNN, MTRNNConfig, target_entropy
     from .training import TrainConfig, make_optimizer, step_major, train_epoch
 
@@ -168,6 +170,10 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
         epochs.append(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)))
         floors.append(_timed(floor_run))
     epoch, floor = min(epochs), min(floors)
+    fused = kernel.get() is not None
+    if fused:
+        with kernel.disabled():
+            python_pass = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)) for _ in range(2))
     # Controller: one network step and a motor decode, as the node does every 50 ms.
     from som_codec.codec import Codec
     from .controller import MTRNNController
@@ -186,7 +192,9 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
         step_ms = (time.perf_counter() - t0) / 50 * 1000
     return [Figure('mtrnn.epoch_vs_matmul_floor', epoch / floor, 'x floor', '<= 1.5',
                    f'epoch {epoch:.2f} s vs matmul floor {floor:.2f} s; {sequences} x {steps} steps in '
-                   f'batches of {batch}, IO {cfg.n_io} + Cf {cfg.n_fast} + Cs {cfg.n_slow}'),
+                   f'batches of {batch}, IO {cfg.n_io} + Cf {cfg.n_fast} + Cs {cfg.n_slow}; '
+                   + (f'fused kernel (its PyTorch-ops fallback: {python_pass:.2f} s)' if fused else
+                      'the fused kernel did not build: PyTorch-ops pass')),
             Figure('mtrnn.controller_step_ms', step_ms, 'ms', '<= 1', 'network step + motor SOM decode')]
 
 

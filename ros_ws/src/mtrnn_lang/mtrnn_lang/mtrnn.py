@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
+from . import kernel
+
 
 @dataclass
 class MTRNNConfig:
@@ -260,45 +262,23 @@ class BPTT(torch.autograd.Function):
         n = W.shape[0]
         wm = W * mask                                    # the masked weights, kept for backward
         wt = wm.T
-        runs = _equal_runs(groups)
-        spans = [(a, z) for a, z, _ in runs] + [(io, n)]   # the runs of equal SOM groups, then the context
-        buf, lease = workspace.take(targets, U=(2 * batch * n,), X=(steps - 1, batch, n), Y=(steps - 1, batch, io),
-                                    pre=(batch, n), P=(steps - 1, batch, io),
-                                    G=(steps - 1, batch, n), S=(steps - 1, batch, n - io))
-        X, Y, pre = buf['X'], buf['Y'], buf['pre']      # inputs x(0..T-2), y(1..T-1)
+        fused = kernel.get() if targets.device.type == 'cpu' else None
+        shapes = dict(X=(steps - 1, batch, n), Y=(steps - 1, batch, io), G=(steps - 1, batch, n))
+        if fused is None:                                # the Python pass's scratch
+            shapes.update(U=(2 * batch * n,), pre=(batch, n), P=(steps - 1, batch, io), S=(steps - 1, batch, n - io))
+        buf, lease = workspace.take(targets, **shapes)
+        X, Y = buf['X'], buf['Y']                        # inputs x(0..T-2), y(1..T-1)
         LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1) (the caller's)
-        # The potentials of two steps only, u(t) and u(t + 1), taking turns: one contiguous (2, batch, z - a)
-        # block per span, so that a softmax reads its run without a copy and the step's data stays in cache.
-        U = _blocks(buf['U'], (2, batch), spans)
-        for u in U[:-1]:
-            u[0] = 0
-        U[-1][0] = context0
-        X[0, :, :io] = targets[:, 0]
-        # Every step's views made once (slicing in the loop costs as much as a small kernel).
-        u_spans = [u.unbind(0) for u in U]
-        u_runs = [u.unflatten(-1, (-1, size)).unbind(0) for u, (_, _, size) in zip(U, runs)]
-        y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
-        lp_runs = [_grouped(LP, *run).unbind(0) for run in runs]
-        pre_spans, k_spans = [pre[:, a:z] for a, z in spans], [inv_tau[a:z] for a, z in spans]
-        y_all, target_t = Y.unbind(0), targets.unbind(1)
-        x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
-        for t in range(steps - 1):
-            now, later = t % 2, (t + 1) % 2
-            torch.sigmoid(u_spans[-1][now], out=x_ctx[t])
-            torch.addmm(b, x_all[t], wt, out=pre)        # W x(t) + b
-            for u, p, k in zip(u_spans, pre_spans, k_spans):
-                torch.lerp(u[now], p, k, out=u[later])
-            for u_run, y_run, lp_run in zip(u_runs, y_runs, lp_runs):  # y(t+1): groups of one size in one call
-                torch.softmax(u_run[later], -1, out=y_run[t])
-                torch.log_softmax(u_run[later], -1, out=lp_run[t])
-            if t + 1 < steps - 1:
-                torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
+        if fused is not None:
+            rates = r.contiguous() if torch.is_tensor(r) else targets.new_full((io,), float(r))
+            cross_rows = fused.forward(wt, b, context0, targets, inv_tau, rates, _bounds(groups), X, Y, LP,
+                                       ROWS_PER_TASK)
+            cross = (-cross_rows.sum() / batch).to(targets.dtype)
+        else:
+            cross = _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP)
         log_pred = LP.transpose(0, 1)
-        target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
-        # Multiplied, then summed pairwise: one float32 dot product over millions of terms is off by 1e-5 or more.
-        cross = -torch.mul(target, LP, out=buf['P']).sum() / batch
         ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
-        ctx.r, ctx.groups, ctx.lease, ctx.bufs = r, groups, lease, {k: buf[k] for k in ('G', 'S', 'P')}
+        ctx.r, ctx.groups, ctx.lease, ctx.bufs, ctx.fused = r, groups, lease, buf, fused
         ctx.mark_non_differentiable(log_pred)
         ctx.set_materialize_grads(False)                 # no zeros filled in for log_pred's gradient
         return log_pred, cross
@@ -311,47 +291,105 @@ class BPTT(torch.autograd.Function):
             return (None,) * 9
         wm, mask, inv_tau, targets, X, Y = ctx.saved_tensors
         r, groups, lease = ctx.r, ctx.groups, ctx.lease
-        steps, batch, io = Y.shape[0] + 1, Y.shape[1], Y.shape[2]
+        batch, io = Y.shape[1], Y.shape[2]
         n = wm.shape[0]
         keep = 1 - inv_tau
         scale = wm.new_ones(n)
         scale[:io] = 1 - r                               # x_io = (1 - r) y + r y*
         wk = wm * inv_tau[:, None] * scale               # dx(t) = g(t+1) @ wk
-        G, S, P = ctx.bufs['G'], ctx.bufs['S'], ctx.bufs['P']
-        # G[t] = g(t+1) = dL/du(t+1). Its IO part starts as d(cross)/du_io = (y * group sum of y* - y*) / batch,
-        # for all steps at once; its context part starts at 0.
-        target = targets[:, 1:].transpose(0, 1)
+        G = ctx.bufs['G']                                # G[t] = g(t+1) = dL/du(t+1)
         c = grad_cross / batch
-        for a, z in groups:
-            torch.mul(Y[..., a:z], target[..., a:z].sum(-1, keepdim=True).mul_(c), out=G[..., a:z])
-        G[..., :io].addcmul_(target, -c)
-        G[..., io:] = 0
-        torch.mul(X[..., io:], 1 - X[..., io:], out=S)   # sigmoid'(u_ctx(t)), t = 0..T-2
-        runs = _equal_runs(groups)
-        dx = X.new_empty(batch, n)
-        dx_io, dx_ctx, p = dx[:, :io], dx[:, io:], P[0]
-        p_runs = [_grouped(p, *run) for run in runs]
-        sums = [Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs]
-        g_all, g_io, g_ctx = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0)
-        s_all, y_all = S.unbind(0), Y.unbind(0)
-        y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
-        for t in range(steps - 2, 0, -1):                # g(t) = G[t - 1] from g(t + 1) = G[t]
-            torch.mm(g_all[t], wk, out=dx)
-            g_all[t - 1].addcmul_(g_all[t], keep)
-            g_ctx[t - 1].addcmul_(dx_ctx, s_all[t])
-            torch.mul(dx_io, y_all[t - 1], out=p)        # softmax backward through y(t) = Y[t - 1]
-            for p_run, y_run, total in zip(p_runs, y_runs, sums):
-                torch.sum(p_run, -1, keepdim=True, out=total)
-                p_run.addcmul_(y_run[t - 1], total, value=-1)
-            g_io[t - 1].add_(p)
-        g1 = G[0]                                        # g(0): only its context part (the initial state) counts
-        grad_c0 = g1[:, io:] * keep[io:] + (g1 @ wk[:, io:]) * S[0]
+        if ctx.fused is not None:
+            ctx.fused.backward(wk, keep, targets, X, Y, _bounds(groups), float(c), G, ROWS_PER_TASK)
+        else:
+            _backward_steps(wk, keep, targets, X, Y, groups, c, ctx.bufs)
+        g1 = G[0]                                        # g(1); g(0) counts only for the initial context state
+        x0 = X[0, :, io:]
+        grad_c0 = g1[:, io:] * keep[io:] + (g1 @ wk[:, io:]) * torch.mul(x0, 1 - x0)
         flat_g = G.reshape(-1, n)
         grad_w = (flat_g.T @ X.reshape(-1, n)) * (mask * inv_tau[:, None])
         grad_b = flat_g.sum(0) * inv_tau
         if lease is not None:
             lease.held = False
         return grad_w, grad_b, grad_c0, None, None, None, None, None, None
+
+
+def _bounds(groups) -> torch.Tensor:
+    return torch.tensor(groups, dtype=torch.int64).reshape(-1, 2)
+
+
+ROWS_PER_TASK = 8   # the fused kernel splits a step's element-wise pass over threads, at least this many rows each
+
+
+def _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP) -> torch.Tensor:
+    """BPTT's forward steps as PyTorch ops (where the fused kernel is not built): fills X, Y and LP;
+    returns the cross-entropy."""
+    batch, steps, io = targets.shape
+    n = wt.shape[0]
+    runs = _equal_runs(groups)
+    spans = [(a, z) for a, z, _ in runs] + [(io, n)]   # the runs of equal SOM groups, then the context
+    X, Y, pre = buf['X'], buf['Y'], buf['pre']
+    # The potentials of two steps only, u(t) and u(t + 1), taking turns: one contiguous (2, batch, z - a)
+    # block per span, so that a softmax reads its run without a copy and the step's data stays in cache.
+    U = _blocks(buf['U'], (2, batch), spans)
+    for u in U[:-1]:
+        u[0] = 0
+    U[-1][0] = context0
+    X[0, :, :io] = targets[:, 0]
+    # Every step's views made once (slicing in the loop costs as much as a small kernel).
+    u_spans = [u.unbind(0) for u in U]
+    u_runs = [u.unflatten(-1, (-1, size)).unbind(0) for u, (_, _, size) in zip(U, runs)]
+    y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
+    lp_runs = [_grouped(LP, *run).unbind(0) for run in runs]
+    pre_spans, k_spans = [pre[:, a:z] for a, z in spans], [inv_tau[a:z] for a, z in spans]
+    y_all, target_t = Y.unbind(0), targets.unbind(1)
+    x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
+    for t in range(steps - 1):
+        now, later = t % 2, (t + 1) % 2
+        torch.sigmoid(u_spans[-1][now], out=x_ctx[t])
+        torch.addmm(b, x_all[t], wt, out=pre)        # W x(t) + b
+        for u, p, k in zip(u_spans, pre_spans, k_spans):
+            torch.lerp(u[now], p, k, out=u[later])
+        for u_run, y_run, lp_run in zip(u_runs, y_runs, lp_runs):  # y(t+1): groups of one size in one call
+            torch.softmax(u_run[later], -1, out=y_run[t])
+            torch.log_softmax(u_run[later], -1, out=lp_run[t])
+        if t + 1 < steps - 1:
+            torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
+    target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
+    # Multiplied, then summed pairwise: one float32 dot product over millions of terms is off by 1e-5 or more.
+    return -torch.mul(target, LP, out=buf['P']).sum() / batch
+
+
+def _backward_steps(wk, keep, targets, X, Y, groups, c, buf) -> None:
+    """BPTT's backward steps as PyTorch ops (where the fused kernel is not built): fills G."""
+    steps, batch, io = Y.shape[0] + 1, Y.shape[1], Y.shape[2]
+    n = wk.shape[0]
+    G, S, P = buf['G'], buf['S'], buf['P']
+    # G[t] = g(t+1). Its IO part starts as d(cross)/du_io = (y * group sum of y* - y*) / batch,
+    # for all steps at once; its context part starts at 0.
+    target = targets[:, 1:].transpose(0, 1)
+    for a, z in groups:
+        torch.mul(Y[..., a:z], target[..., a:z].sum(-1, keepdim=True).mul_(c), out=G[..., a:z])
+    G[..., :io].addcmul_(target, -c)
+    G[..., io:] = 0
+    torch.mul(X[..., io:], 1 - X[..., io:], out=S)   # sigmoid'(u_ctx(t)), t = 0..T-2
+    runs = _equal_runs(groups)
+    dx = X.new_empty(batch, n)
+    dx_io, dx_ctx, p = dx[:, :io], dx[:, io:], P[0]
+    p_runs = [_grouped(p, *run) for run in runs]
+    sums = [Y.new_empty(batch, (z - a) // size, 1) for a, z, size in runs]
+    g_all, g_io, g_ctx = G.unbind(0), G[..., :io].unbind(0), G[..., io:].unbind(0)
+    s_all, y_all = S.unbind(0), Y.unbind(0)
+    y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
+    for t in range(steps - 2, 0, -1):                # g(t) = G[t - 1] from g(t + 1) = G[t]
+        torch.mm(g_all[t], wk, out=dx)
+        g_all[t - 1].addcmul_(g_all[t], keep)
+        g_ctx[t - 1].addcmul_(dx_ctx, s_all[t])
+        torch.mul(dx_io, y_all[t - 1], out=p)        # softmax backward through y(t) = Y[t - 1]
+        for p_run, y_run, total in zip(p_runs, y_runs, sums):
+            torch.sum(p_run, -1, keepdim=True, out=total)
+            p_run.addcmul_(y_run[t - 1], total, value=-1)
+        g_io[t - 1].add_(p)
 
 
 def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entropy=None):

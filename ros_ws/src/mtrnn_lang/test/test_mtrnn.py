@@ -8,6 +8,7 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
+from mtrnn_lang import kernel
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
 from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, step_major, stopping_rule, train
 
@@ -20,7 +21,19 @@ def _targets(n=4, steps=6, cfg=TINY, seed=0):
     return torch.cat(parts, -1)
 
 
-def test_gradient_matches_finite_differences():
+@pytest.fixture(params=['kernel', 'python'])
+def training_pass(request):
+    """The hand-written pass's tests run twice: with the fused C++ kernel, and with the PyTorch ops that
+    replace it where it cannot be built."""
+    if request.param == 'python':
+        with kernel.disabled():
+            yield request.param
+    else:
+        assert kernel.get() is not None, 'the fused training kernel did not build: see the warning above'
+        yield request.param
+
+
+def test_gradient_matches_finite_differences(training_pass):
     model = MTRNN(TINY).double()
     targets = _targets().double()
 
@@ -35,7 +48,7 @@ def test_gradient_matches_finite_differences():
 
 # Equal adjacent groups share one softmax call; command_every_step gives the first group feedback rate 1.
 @pytest.mark.parametrize('groups,command', [((3, 4), False), ((5, 5, 7, 3, 3), False), ((3, 4), True)])
-def test_hand_written_bptt_matches_autograd(groups, command):
+def test_hand_written_bptt_matches_autograd(groups, command, training_pass):
     cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': groups, 'per_sequence_init': 4,
                          'command_every_step': command})
     model = MTRNN(cfg).double()
@@ -60,7 +73,7 @@ def _grads(model, targets, fused):
 # Two steps (the adjoint loop does not run), a feedback rate that varies within a SOM group, and
 # targets stored step-major (as train_epoch gathers a minibatch) behind their (sequence, step) view.
 @pytest.mark.parametrize('steps,varying_rate,by_step', [(2, False, False), (6, True, False), (6, False, True)])
-def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, by_step, monkeypatch):
+def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, by_step, monkeypatch, training_pass):
     model = MTRNN(TINY).double()
     targets = _targets(steps=steps).double()
     if by_step:
@@ -73,7 +86,7 @@ def test_hand_written_bptt_edge_cases_match_autograd(steps, varying_rate, by_ste
         torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-12)
 
 
-def test_reused_training_buffers_give_every_pass_its_own_gradient():
+def test_reused_training_buffers_give_every_pass_its_own_gradient(training_pass):
     model = MTRNN(TINY).double()
     first, second = _targets(seed=1).double(), _targets(seed=2).double()
 
@@ -107,6 +120,21 @@ def test_reused_training_buffers_give_every_pass_its_own_gradient():
         copy.zero_grad()
         copy(first)[1].backward()
         torch.testing.assert_close(copy.W.grad, expected[0], rtol=1e-10, atol=1e-12)
+
+
+def test_fused_kernel_in_float32_at_the_papers_size_matches_float64():
+    """Training runs in float32, where the kernel has its own exp: loss and gradients stay within float32's reach."""
+    assert kernel.get() is not None
+    cfg = MTRNNConfig()
+    g = torch.Generator().manual_seed(3)
+    targets = torch.cat([torch.softmax(torch.randn(6, 30, k, generator=g) * 3, -1) for k in cfg.io_groups], -1)
+    model = MTRNN(cfg)
+    with torch.no_grad():                      # weights as large as a trained network's, so the softmaxes are peaked
+        model.W.mul_(80), model.b.mul_(80), model.c0.mul_(80)
+    exact = _grads(deepcopy(model).double(), targets.double(), False)
+    for got, want in zip(_grads(model, targets, True), exact):
+        scale = want.abs().max()
+        assert (got.double() - want).abs().max() <= 5e-6 * scale, (got.double() - want).abs().max() / scale
 
 
 def test_no_weights_between_io_and_slow_context():
