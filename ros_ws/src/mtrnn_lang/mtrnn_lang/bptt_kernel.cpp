@@ -218,6 +218,9 @@ void backward(torch::Tensor wk, torch::Tensor keep, torch::Tensor targets, torch
 }
 
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
-  m.def("forward", &forward, "MTRNN training pass, forward (fused per step)");
-  m.def("backward", &backward, "MTRNN training pass, backward (fused per step)");
+  // Tensors only, no Python objects: other Python threads run meanwhile.
+  m.def("forward", &forward, "MTRNN training pass, forward (fused per step)",
+        pybind11::call_guard<pybind11::gil_scoped_release>());
+  m.def("backward", &backward, "MTRNN training pass, backward (fused per step)",
+        pybind11::call_guard<pybind11::gil_scoped_release>());
 }

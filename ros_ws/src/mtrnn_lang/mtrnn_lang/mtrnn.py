@@ -16,10 +16,13 @@ network's own prediction y with the target y* by the feedback rate r
 equation "energy"), here averaged over sequences.
 
 Gradients by BPTT. Training uses a hand-written backward pass (``BPTT``) that
-keeps every step's inputs and predictions (and the potentials of two steps
-only), forms the weight gradient as one large matmul over all steps, and
-reuses its buffers from one minibatch to the next (``Workspace``). ``forward(..., fused=False)`` is the plain autograd
-version it is tested against.
+keeps every step's inputs and predictions, forms the weight gradient as one
+large matmul over all steps, and reuses its buffers from one minibatch to the
+next (``Workspace``). Each step is one matmul and one pass over the rows for
+all of the step's element-wise work, in a C++ kernel compiled for the machine
+(``kernel.py``, ``bptt_kernel.cpp``); where it cannot be built, the same steps
+run as PyTorch ops. ``forward(..., fused=False)`` is the plain autograd version
+both are tested against.
 """
 from __future__ import annotations
 
@@ -243,6 +246,9 @@ class _Lease:
 
 class BPTT(torch.autograd.Function):
     """The training pass with a hand-written backward: returns (log predictions, cross-entropy).
+
+    Its steps run in the fused kernel (``kernel.get()``) or, without it, as the PyTorch ops of
+    ``_forward_steps`` and ``_backward_steps``.
 
     Forward, for t = 0..T-2, with x(t) = [x_io(t), sigmoid(u_ctx(t))] and k = 1/tau:
         u(t+1) = (1 - k) u(t) + k (W x(t) + b),   y(t+1) = softmax_groups(u_io(t+1)),
