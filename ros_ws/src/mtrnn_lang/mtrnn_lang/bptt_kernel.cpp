@@ -194,6 +194,9 @@ torch::Tensor forward(torch::Tensor wt, torch::Tensor b, torch::Tensor context0,
                       torch::Tensor Y, torch::Tensor LP, int64_t grain) {
   for (auto* t : {&wt, &b, &context0, &targets, &X, &Y, &LP}) check(*t, "every tensor");
   TORCH_CHECK(targets.stride(2) == 1, "bptt_kernel: targets need contiguous units");
+  TORCH_CHECK(inv_tau.numel() == wt.size(0) && rates.numel() == targets.size(2) &&
+                  context0.size(1) == wt.size(0) - targets.size(2),
+              "bptt_kernel: expected one 1/tau per unit, one feedback rate per IO unit and a context state per row");
   TORCH_CHECK(X.is_contiguous() && Y.is_contiguous() && LP.is_contiguous(), "bptt_kernel: X, Y, LP must be contiguous");
   const Groups groups(group_bounds);
   auto cross_rows = torch::empty({targets.size(1) - 1, targets.size(0)}, targets.options().dtype(torch::kFloat64));
@@ -210,6 +213,7 @@ void backward(torch::Tensor wk, torch::Tensor keep, torch::Tensor targets, torch
               torch::Tensor group_bounds, double c, torch::Tensor G, int64_t grain) {
   for (auto* t : {&wk, &keep, &targets, &X, &Y, &G}) check(*t, "every tensor");
   TORCH_CHECK(G.is_contiguous(), "bptt_kernel: G must be contiguous");
+  TORCH_CHECK(keep.numel() == wk.size(0), "bptt_kernel: expected one leak factor per unit");
   const Groups groups(group_bounds);
   keep = keep.contiguous();
   AT_DISPATCH_FLOATING_TYPES(targets.scalar_type(), "bptt_backward", [&] {

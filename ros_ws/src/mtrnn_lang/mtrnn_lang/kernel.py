@@ -2,9 +2,9 @@
 
 ``get()`` returns the compiled module, or None where it cannot be built (no C++ compiler or Python
 headers; or ``MTRNN_KERNEL=0``), in which case the training pass runs its per-step work as PyTorch
-ops from Python: the same equations, about a third slower per epoch. The build (about a minute,
-once) goes to ``$MTRNN_LANG_CACHE`` or ``~/.cache/mtrnn_lang``, keyed by the source, PyTorch's
-version and this CPU; later processes load it in a fraction of a second.
+ops from Python: the same equations, slower. The build (about 30 s, once) goes to
+``$MTRNN_LANG_CACHE`` or ``~/.cache/mtrnn_lang``, keyed by the source, PyTorch's version and
+this CPU; later processes import it in a fraction of a second.
 """
 from __future__ import annotations
 
@@ -14,11 +14,14 @@ import os
 import platform
 import shutil
 import sys
+import time
 import warnings
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name('bptt_kernel.cpp')
 FLAGS = ['-O3', '-march=native', '-fopenmp', '-fopenmp-simd']
+NAME = 'mtrnn_bptt_kernel'
+STALE_LOCK_S = 600   # a build takes well under a minute: an older lock file is a killed build's
 _state: dict = {}
 
 
@@ -60,22 +63,36 @@ def _ninja_on_path() -> None:
             pass
 
 
+def _import(path: Path):
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(NAME, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def _load():
     try:
+        import torch  # noqa: F401  (the module links against it)
+        build = cache_dir() / f'bptt_kernel_{build_key()}'
+        built, lock = build / f'{NAME}.so', build / 'lock'
+        if built.exists() and not lock.exists():      # built before: imported, no build and no lock taken
+            return _import(built)
         from torch.utils import cpp_extension
         _ninja_on_path()
-        build = cache_dir() / f'bptt_kernel_{build_key()}'
         build.mkdir(parents=True, exist_ok=True)
-        if not any(build.glob('*.so')):
-            print(f'mtrnn_lang: building the fused training kernel for this machine (once, about a minute) '
-                  f'in {build}', file=sys.stderr, flush=True)
-        return cpp_extension.load(name='mtrnn_bptt_kernel', sources=[str(SOURCE)], extra_cflags=FLAGS,
-                                  extra_ldflags=['-fopenmp'], build_directory=str(build), verbose=False)
+        if lock.exists() and time.time() - lock.stat().st_mtime > STALE_LOCK_S:
+            lock.unlink(missing_ok=True)              # left by a build that was killed (torch would wait forever)
+        if not built.exists():
+            print(f'mtrnn_lang: building the fused training kernel for this machine (once, about 30 s) in {build}',
+                  file=sys.stderr, flush=True)
+        return cpp_extension.load(name=NAME, sources=[str(SOURCE)], extra_cflags=FLAGS, extra_ldflags=['-fopenmp'],
+                                  build_directory=str(build), verbose=False)
     except Exception as exc:   # no compiler, no headers, no ninja: the Python pass still trains
-        warnings.warn(f'mtrnn_lang: the fused training kernel could not be built ({type(exc).__name__}: '
-                      f'{str(exc).strip().splitlines()[-1] if str(exc).strip() else exc}); training runs the '
-                      'slower Python pass. Install a C++ compiler and the Python headers to get it, or set '
-                      'MTRNN_KERNEL=0 to silence this.', RuntimeWarning, stacklevel=3)
+        detail = ' | '.join(line.strip() for line in str(exc).strip().splitlines()[-6:] if line.strip())
+        warnings.warn(f'mtrnn_lang: the fused training kernel could not be built ({type(exc).__name__}: {detail}); '
+                      'training runs the same pass as PyTorch ops, slower. Install a C++ compiler and the Python '
+                      'headers to get it, or set MTRNN_KERNEL=0 to silence this.', RuntimeWarning, stacklevel=3)
         return None
 
 
@@ -94,7 +111,6 @@ def disabled():
 
 
 if __name__ == '__main__':   # `python -m mtrnn_lang.kernel`: build it now (make setup does)
-    import time
     start = time.perf_counter()
     module = get()
     if module is None:

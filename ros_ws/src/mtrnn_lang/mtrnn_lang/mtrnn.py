@@ -268,7 +268,7 @@ class BPTT(torch.autograd.Function):
         n = W.shape[0]
         wm = W * mask                                    # the masked weights, kept for backward
         wt = wm.T
-        fused = kernel.get() if targets.device.type == 'cpu' else None
+        fused = kernel.get() if _kernel_takes(targets) else None
         shapes = dict(X=(steps - 1, batch, n), Y=(steps - 1, batch, io), G=(steps - 1, batch, n))
         if fused is None:                                # the Python pass's scratch
             shapes.update(U=(2 * batch * n,), pre=(batch, n), P=(steps - 1, batch, io), S=(steps - 1, batch, n - io))
@@ -276,9 +276,11 @@ class BPTT(torch.autograd.Function):
         X, Y = buf['X'], buf['Y']                        # inputs x(0..T-2), y(1..T-1)
         LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1) (the caller's)
         if fused is not None:
-            rates = r.contiguous() if torch.is_tensor(r) else targets.new_full((io,), float(r))
+            rates = r.expand(io).contiguous() if torch.is_tensor(r) else targets.new_full((io,), float(r))
             cross_rows = fused.forward(wt, b, context0, targets, inv_tau, rates, _bounds(groups), X, Y, LP,
                                        ROWS_PER_TASK)
+            for written in (X, Y):                       # through raw pointers: autograd's version check must see it
+                torch.autograd.graph.increment_version(written)
             cross = (-cross_rows.sum() / batch).to(targets.dtype)
         else:
             cross = _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP)
@@ -318,6 +320,12 @@ class BPTT(torch.autograd.Function):
         if lease is not None:
             lease.held = False
         return grad_w, grad_b, grad_c0, None, None, None, None, None, None
+
+
+def _kernel_takes(targets: torch.Tensor) -> bool:
+    """The fused kernel runs float32 and float64 targets on the CPU whose units are contiguous."""
+    return (targets.device.type == 'cpu' and targets.dtype in (torch.float32, torch.float64)
+            and targets.stride(-1) == 1)
 
 
 def _bounds(groups) -> torch.Tensor:

@@ -1,5 +1,6 @@
 """The MTRNN: gradients, the plain-RNN limit, learning, and exact save/load/resume."""
 import csv
+import os
 import pickle
 from copy import deepcopy
 
@@ -8,7 +9,7 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from mtrnn_lang import kernel
+from mtrnn_lang import kernel, mtrnn
 from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
 from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, step_major, stopping_rule, train
 
@@ -21,15 +22,24 @@ def _targets(n=4, steps=6, cfg=TINY, seed=0):
     return torch.cat(parts, -1)
 
 
+def _require_kernel():
+    """CI builds the kernel (make setup has g++ and the headers); elsewhere a machine without them skips."""
+    if kernel.get() is None:
+        if os.environ.get('CI') == 'true':
+            pytest.fail('the fused training kernel did not build (MTRNN_KERNEL=0, or see the warning above)')
+        pytest.skip('the fused training kernel is not built here; the PyTorch-ops pass is tested')
+
+
 @pytest.fixture(params=['kernel', 'python'])
-def training_pass(request):
-    """The hand-written pass's tests run twice: with the fused C++ kernel, and with the PyTorch ops that
-    replace it where it cannot be built."""
+def training_pass(request, monkeypatch):
+    """The hand-written pass's tests run twice: with the fused C++ kernel, its rows split over threads
+    even for these small batches, and with the PyTorch ops that replace it where it cannot be built."""
     if request.param == 'python':
         with kernel.disabled():
             yield request.param
     else:
-        assert kernel.get() is not None, 'the fused training kernel did not build: see the warning above'
+        _require_kernel()
+        monkeypatch.setattr(mtrnn, 'ROWS_PER_TASK', 1)
         yield request.param
 
 
@@ -124,7 +134,7 @@ def test_reused_training_buffers_give_every_pass_its_own_gradient(training_pass)
 
 def test_fused_kernel_in_float32_at_the_papers_size_matches_float64():
     """Training runs in float32, where the kernel has its own exp: loss and gradients stay within float32's reach."""
-    assert kernel.get() is not None
+    _require_kernel()
     cfg = MTRNNConfig()
     g = torch.Generator().manual_seed(3)
     targets = torch.cat([torch.softmax(torch.randn(6, 30, k, generator=g) * 3, -1) for k in cfg.io_groups], -1)
