@@ -141,7 +141,7 @@ void backward_impl(const torch::Tensor& wk, const torch::Tensor& keep_t, const t
   const T c = static_cast<T>(c_);
   const T* keep = keep_t.data_ptr<T>();
   const int64_t n_groups = static_cast<int64_t>(groups.a.size());
-  auto dx = torch::zeros({batch, n}, G.options());
+  auto dx = torch::empty({batch, n}, G.options());   // written by the matmul before each use
   // G[s] = g(s + 1) = dL/du(s + 1). Row i of G[s]: the loss gradient at y(s + 1), plus (when s + 1 < T - 1)
   // the leak of g(s + 2) and the derivatives of y(s + 1) and x_ctx(s + 1) applied to dx = g(s + 2) wk.
   for (int64_t s = steps - 2; s >= 0; --s) {

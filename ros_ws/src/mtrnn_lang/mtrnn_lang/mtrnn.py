@@ -26,7 +26,6 @@ both are tested against.
 """
 from __future__ import annotations
 
-import math
 import weakref
 from dataclasses import asdict, dataclass
 
@@ -271,14 +270,15 @@ class BPTT(torch.autograd.Function):
         fused = kernel.get() if _kernel_takes(targets) else None
         shapes = dict(X=(steps - 1, batch, n), Y=(steps - 1, batch, io), G=(steps - 1, batch, n))
         if fused is None:                                # the Python pass's scratch
-            shapes.update(U=(2 * batch * n,), pre=(batch, n), P=(steps - 1, batch, io), S=(steps - 1, batch, n - io))
+            shapes.update(U=(steps, batch, n), pre=(batch, n), P=(steps - 1, batch, io), S=(steps - 1, batch, n - io))
         buf, lease = workspace.take(targets, **shapes)
         X, Y = buf['X'], buf['Y']                        # inputs x(0..T-2), y(1..T-1)
         LP = targets.new_empty(steps - 1, batch, io)     # log y(1..T-1) (the caller's)
+        bounds = None
         if fused is not None:
+            bounds = _bounds(groups)                     # the SOM groups, as the kernel reads them (backward too)
             rates = r.expand(io).contiguous() if torch.is_tensor(r) else targets.new_full((io,), float(r))
-            cross_rows = fused.forward(wt, b, context0, targets, inv_tau, rates, _bounds(groups), X, Y, LP,
-                                       ROWS_PER_TASK)
+            cross_rows = fused.forward(wt, b, context0, targets, inv_tau, rates, bounds, X, Y, LP, ROWS_PER_TASK)
             for written in (X, Y):                       # through raw pointers: autograd's version check must see it
                 torch.autograd.graph.increment_version(written)
             cross = (-cross_rows.sum() / batch).to(targets.dtype)
@@ -286,7 +286,7 @@ class BPTT(torch.autograd.Function):
             cross = _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP)
         log_pred = LP.transpose(0, 1)
         ctx.save_for_backward(wm, mask, inv_tau, targets, X, Y)
-        ctx.r, ctx.groups, ctx.lease, ctx.bufs, ctx.fused = r, groups, lease, buf, fused
+        ctx.r, ctx.groups, ctx.lease, ctx.bufs, ctx.fused, ctx.bounds = r, groups, lease, buf, fused, bounds
         ctx.mark_non_differentiable(log_pred)
         ctx.set_materialize_grads(False)                 # no zeros filled in for log_pred's gradient
         return log_pred, cross
@@ -308,7 +308,7 @@ class BPTT(torch.autograd.Function):
         G = ctx.bufs['G']                                # G[t] = g(t+1) = dL/du(t+1)
         c = grad_cross / batch
         if ctx.fused is not None:
-            ctx.fused.backward(wk, keep, targets, X, Y, _bounds(groups), float(c), G, ROWS_PER_TASK)
+            ctx.fused.backward(wk, keep, targets, X, Y, ctx.bounds, float(c), G, ROWS_PER_TASK)
         else:
             _backward_steps(wk, keep, targets, X, Y, groups, c, ctx.bufs)
         g1 = G[0]                                        # g(1); g(0) counts only for the initial context state
@@ -339,36 +339,26 @@ def _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP) -> tor
     """BPTT's forward steps as PyTorch ops (where the fused kernel is not built): fills X, Y and LP;
     returns the cross-entropy."""
     batch, steps, io = targets.shape
-    n = wt.shape[0]
-    runs = _equal_runs(groups)
-    spans = [(a, z) for a, z, _ in runs] + [(io, n)]   # the runs of equal SOM groups, then the context
-    X, Y, pre = buf['X'], buf['Y'], buf['pre']
-    # The potentials of two steps only, u(t) and u(t + 1), taking turns: one contiguous (2, batch, z - a)
-    # block per span, so that a softmax reads its run without a copy and the step's data stays in cache.
-    U = _blocks(buf['U'], (2, batch), spans)
-    for u in U[:-1]:
-        u[0] = 0
-    U[-1][0] = context0
+    U, X, Y, pre = buf['U'], buf['X'], buf['Y'], buf['pre']    # potentials u(0..T-1), inputs x(0..T-2), y(1..T-1)
+    U[0, :, :io] = 0
+    U[0, :, io:] = context0
     X[0, :, :io] = targets[:, 0]
+    runs = _equal_runs(groups)
     # Every step's views made once (slicing in the loop costs as much as a small kernel).
-    u_spans = [u.unbind(0) for u in U]
-    u_runs = [u.unflatten(-1, (-1, size)).unbind(0) for u, (_, _, size) in zip(U, runs)]
-    y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
-    lp_runs = [_grouped(LP, *run).unbind(0) for run in runs]
-    pre_spans, k_spans = [pre[:, a:z] for a, z in spans], [inv_tau[a:z] for a, z in spans]
-    y_all, target_t = Y.unbind(0), targets.unbind(1)
+    u_all, u_ctx, y_all, target_t = U.unbind(0), U[..., io:].unbind(0), Y.unbind(0), targets.unbind(1)
     x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
+    u_runs = [_grouped(U[1:], *run).unbind(0) for run in runs]
+    y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
     for t in range(steps - 1):
-        now, later = t % 2, (t + 1) % 2
-        torch.sigmoid(u_spans[-1][now], out=x_ctx[t])
+        torch.sigmoid(u_ctx[t], out=x_ctx[t])
         torch.addmm(b, x_all[t], wt, out=pre)        # W x(t) + b
-        for u, p, k in zip(u_spans, pre_spans, k_spans):
-            torch.lerp(u[now], p, k, out=u[later])
-        for u_run, y_run, lp_run in zip(u_runs, y_runs, lp_runs):  # y(t+1): groups of one size in one call
-            torch.softmax(u_run[later], -1, out=y_run[t])
-            torch.log_softmax(u_run[later], -1, out=lp_run[t])
+        torch.lerp(u_all[t], pre, inv_tau, out=u_all[t + 1])
+        for u_run, y_run in zip(u_runs, y_runs):     # y(t+1): softmax groups of one size in one call
+            torch.softmax(u_run[t], -1, out=y_run[t])
         if t + 1 < steps - 1:
             torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
+    for run in runs:                                 # log y(1..T-1), for all steps at once
+        torch.log_softmax(_grouped(U[1:], *run), -1, out=_grouped(LP, *run))
     target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)
     # Multiplied, then summed pairwise: one float32 dot product over millions of terms is off by 1e-5 or more.
     return -torch.mul(target, LP, out=buf['P']).sum() / batch
@@ -422,16 +412,6 @@ def unroll(predict, state, targets: torch.Tensor, r, return_states: bool, entrop
     if return_states:
         return log_pred, loss, torch.stack(contexts, dim=1)
     return log_pred, loss
-
-
-def _blocks(flat: torch.Tensor, lead: tuple, spans) -> list[torch.Tensor]:
-    """``flat`` cut into one contiguous (*lead, z - a) tensor per span (a, z) of units."""
-    size = math.prod(lead)
-    out, at = [], 0
-    for a, z in spans:
-        out.append(flat[at:at + size * (z - a)].view(*lead, z - a))
-        at += size * (z - a)
-    return out
 
 
 def _grouped(buf: torch.Tensor, a: int, z: int, size: int) -> torch.Tensor:
