@@ -99,15 +99,15 @@ def _load():
 @contextlib.contextmanager
 def disabled():
     """Within this block the training pass runs its Python per-step ops (tests and bench compare the two)."""
-    saved = _state.get('module', _state)
+    had, saved = 'module' in _state, _state.get('module')
     _state['module'] = None
     try:
         yield
     finally:
-        if saved is _state:
-            del _state['module']
-        else:
+        if had:
             _state['module'] = saved
+        else:
+            del _state['module']      # not loaded before: get() loads it as it would have
 
 
 if __name__ == '__main__':   # `python -m mtrnn_lang.kernel`: build it now (make setup does)
