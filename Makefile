@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools test demo bench record train paper colcon clean
+.PHONY: setup audio-tools test lint demo bench record train paper colcon clean
 
 setup: $(STAMP) audio-tools
 
@@ -27,11 +27,15 @@ $(STAMP): requirements.txt requirements-nodeps.txt $(foreach p,$(PACKAGES),$(p)/
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps -r requirements-nodeps.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps $(foreach p,$(PACKAGES),-e $(p))
 	$(BIN)/python -c 'import rclpy, torch, pybullet, rosbags, pocketsphinx, mtrnn_lang, som_codec, icub_sim_bridge; from icub_sim_bridge.model import pycub_dir; pycub_dir()'
-	$(BIN)/python -m mtrnn_lang.kernel || true
+	$(BIN)/python -m mtrnn_lang.learning.kernel || true
 	touch $(STAMP)
 
 test: setup
 	$(BIN)/python -m pytest
+
+# ruff (ruff.toml) over the workspace and the tests; `make test` runs it too (tests/test_lint.py).
+lint: setup
+	$(BIN)/python -m ruff check ros_ws/src tests
 
 demo: setup
 	$(BIN)/mtrnn-lang demo "lift the ball"

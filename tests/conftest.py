@@ -4,7 +4,8 @@ import subprocess
 import sys
 
 import pytest
-from mtrnn_lang.ros import localhost_only, private_domain_id
+
+from mtrnn_lang.nodes.graph_client import localhost_only, private_domain_id
 
 
 @pytest.fixture

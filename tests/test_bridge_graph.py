@@ -5,14 +5,15 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import PointStamped, PoseStamped
-from icub_sim_bridge import objects
-from icub_sim_bridge.joints import MOTOR_JOINTS
-from icub_sim_bridge.simulator import ICubSim
-from mtrnn_lang.launch import DEFAULT_PARAMS, Graph, graph_nodes
-from mtrnn_lang.ros import spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from icub_sim_bridge import objects
+from icub_sim_bridge.joints import MOTOR_JOINTS
+from icub_sim_bridge.simulator import ICubSim
+from mtrnn_lang.nodes.graph_client import spin_until
+from mtrnn_lang.nodes.launch import DEFAULT_PARAMS, Graph, graph_nodes
 
 pytestmark = pytest.mark.graph
 

@@ -2,8 +2,8 @@
 import pytest
 from sensor_msgs.msg import Image
 
-from mtrnn_lang.launch import Graph
-from mtrnn_lang.ros import spin_until
+from mtrnn_lang.nodes.graph_client import spin_until
+from mtrnn_lang.nodes.launch import Graph
 
 pytestmark = pytest.mark.graph
 

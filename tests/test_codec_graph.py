@@ -4,13 +4,14 @@ import sys
 
 import numpy as np
 import pytest
-from icub_sim_bridge.joints import MOTOR_JOINTS
-from mtrnn_lang.launch import Graph
-from mtrnn_lang.ros import spin_until
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float32MultiArray, String
+
+from icub_sim_bridge.joints import MOTOR_JOINTS
+from mtrnn_lang.nodes.graph_client import spin_until
+from mtrnn_lang.nodes.launch import Graph
 from som_codec import layout
 from som_codec.codec import Codec
-from std_msgs.msg import Float32MultiArray, String
 
 pytestmark = pytest.mark.graph
 

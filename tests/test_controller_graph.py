@@ -4,18 +4,16 @@ import sys
 
 import numpy as np
 import pytest
-import torch
 from diagnostic_msgs.msg import DiagnosticStatus
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
-from mtrnn_lang.dataset import load
-from mtrnn_lang.launch import Graph
-from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
-from mtrnn_lang.ros import spin_until
-from mtrnn_lang.training import CHECKPOINT, TrainConfig, train
-from som_codec.codec import Codec
+from mtrnn_lang.demos.dataset import load
+from mtrnn_lang.learning.checkpoint import CHECKPOINT
+from mtrnn_lang.learning.recipe import fit, prepare
+from mtrnn_lang.nodes.graph_client import spin_until
+from mtrnn_lang.nodes.launch import Graph
 
 pytestmark = pytest.mark.graph
 
@@ -28,12 +26,9 @@ def checkpoint(tmp_path_factory):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     ds = load(root / 'demos')
-    codec = Codec.fit(ds.steps, log=None)
-    targets = torch.from_numpy(codec.encode(ds.steps).astype(np.float32))
-    cfg = MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=16, n_slow=6)
-    arrays = codec.arrays()
-    train(MTRNN(cfg), targets, root / 'run', TrainConfig(epochs=30, lr=0.01, checkpoint_every=30), arrays,
-          progress=False, log=lambda *_: None)
+    run = prepare(root / 'run', ds.steps, network=dict(n_fast=16, n_slow=6),
+                  training=dict(epochs=30, lr=0.01, checkpoint_every=30), log=None)
+    fit(run, root / 'run', progress=False, log=None)
     return root / 'run' / CHECKPOINT
 
 

@@ -22,8 +22,8 @@ def test_demo_runs_the_graph_and_reports_the_verdict_with_pictures(ros_env, tmp_
 
 def test_the_shipped_network_lifts_the_ball_at_the_demo_location():
     # The demo's action performed in-process (as `evaluate --physics`): deterministic, unlike the graph's timing.
-    from mtrnn_lang.dictionary import load
-    from mtrnn_lang.physics import success_rates
+    from mtrnn_lang.control.physics import success_rates
+    from mtrnn_lang.language.dictionary import load
     [outcome] = success_rates(SHIPPED, [('lift', 'ball')], load('9x9'), locations=[DEMO_LOCATION], progress=False)
     assert outcome.achieved, outcome.effect
 

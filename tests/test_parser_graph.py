@@ -1,10 +1,11 @@
 """The command parser in its own process, this test as a client over real DDS."""
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
-from mtrnn_lang.launch import DEFAULT_PARAMS, Graph
-from mtrnn_lang.ros import spin_until
-from mtrnn_lang.status import TOPIC, status_values
 from std_msgs.msg import Float32MultiArray, String
+
+from icub_sim_bridge.status import TOPIC, status_values
+from mtrnn_lang.nodes.graph_client import spin_until
+from mtrnn_lang.nodes.launch import DEFAULT_PARAMS, Graph
 
 pytestmark = pytest.mark.graph
 

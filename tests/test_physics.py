@@ -1,10 +1,11 @@
 """A network acting in physics, in-process: the same sequence as the graph, judged by the verb criteria."""
 import numpy as np
 
-from mtrnn_lang import dictionary
-from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
-from mtrnn_lang.physics import success_rates
-from mtrnn_lang.training import TrainConfig, make_optimizer, save_checkpoint
+from mtrnn_lang.control.physics import success_rates
+from mtrnn_lang.language import dictionary
+from mtrnn_lang.learning.checkpoint import save_checkpoint
+from mtrnn_lang.learning.mtrnn import MTRNN, MTRNNConfig
+from mtrnn_lang.learning.training import TrainConfig, make_optimizer
 from som_codec.codec import Codec, CodecConfig
 
 

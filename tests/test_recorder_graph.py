@@ -2,8 +2,9 @@
 import time
 
 import pytest
-from mtrnn_lang.bags import bag_metadata, read_bag
-from mtrnn_lang.launch import Graph
+
+from mtrnn_lang.demos.bags import bag_metadata, read_bag
+from mtrnn_lang.nodes.launch import Graph
 
 pytestmark = pytest.mark.graph
 
@@ -27,7 +28,7 @@ recorder:
         assert recorder.returncode == 0, (tmp_path / 'logs' / 'recorder.log').read_text()
     assert not (out / '.partial' / 'mine').exists()
     counts = {}
-    for topic, _, msg in read_bag(out / 'mine'):
+    for topic, _, _msg in read_bag(out / 'mine'):
         counts[topic] = counts.get(topic, 0) + 1
     assert counts.get('/joint_states', 0) >= 40            # 20 Hz for most of 4 s
     assert counts.get('/objects/cup/pose', 0) >= 40

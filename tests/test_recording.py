@@ -7,10 +7,11 @@ import sys
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mtrnn_lang import dictionary
-from mtrnn_lang.bags import BagWriter, read_bag
-from mtrnn_lang.dataset import load
-from mtrnn_lang.holdout import held_out
+
+from mtrnn_lang.demos.bags import BagWriter, read_bag
+from mtrnn_lang.demos.dataset import load
+from mtrnn_lang.demos.holdout import held_out
+from mtrnn_lang.language import dictionary
 from som_codec.layout import STEP_DIM, denormalise, normalise
 
 

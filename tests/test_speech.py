@@ -7,9 +7,10 @@ import wave
 
 import numpy as np
 import pytest
-from mtrnn_lang import dictionary, speech
-from mtrnn_lang.benchmarks_speech import noise_clips, speak
-from mtrnn_lang.command_parser import CommandParser
+
+from mtrnn_lang.bench.speech import noise_clips, speak
+from mtrnn_lang.language import dictionary, speech
+from mtrnn_lang.language.command_parser import CommandParser
 
 needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
                                   reason='espeak-ng not installed: `make setup` installs it as root '

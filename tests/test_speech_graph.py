@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 from conftest import mtrnn_lang
 from diagnostic_msgs.msg import DiagnosticStatus
-from mtrnn_lang import dictionary
-from mtrnn_lang.benchmarks_speech import speak
-from mtrnn_lang.command_parser import CommandParser
-from mtrnn_lang.launch import Graph
-from mtrnn_lang.ros import spin_until
-from mtrnn_lang.status import TOPIC, status_values
 from std_msgs.msg import String
 from test_speech import write_wav
+
+from icub_sim_bridge.status import TOPIC, status_values
+from mtrnn_lang.bench.speech import speak
+from mtrnn_lang.language import dictionary
+from mtrnn_lang.language.command_parser import CommandParser
+from mtrnn_lang.nodes.graph_client import spin_until
+from mtrnn_lang.nodes.launch import Graph
 
 pytestmark = [pytest.mark.graph,
               pytest.mark.skipif(shutil.which('espeak-ng') is None or shutil.which('sox') is None,

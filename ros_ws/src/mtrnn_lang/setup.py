@@ -7,7 +7,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    package_data={PACKAGE: ['data/*.yaml', 'data/*.pt', 'config/*.yaml', '*.cpp']},
+    package_data={PACKAGE: ['data/*.yaml', 'data/*.pt', 'config/*.yaml', 'learning/*.cpp']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -24,10 +24,10 @@ setup(
     entry_points={
         'console_scripts': [
             'mtrnn-lang = mtrnn_lang.cli:main',
-            'command_parser = mtrnn_lang.parser_node:main',
-            'recorder = mtrnn_lang.recorder_node:main',
-            'mtrnn_controller = mtrnn_lang.controller_node:main',
-            'speech = mtrnn_lang.speech_node:main',
+            'command_parser = mtrnn_lang.nodes.parser_node:main',
+            'recorder = mtrnn_lang.nodes.recorder_node:main',
+            'mtrnn_controller = mtrnn_lang.nodes.controller_node:main',
+            'speech = mtrnn_lang.nodes.speech_node:main',
         ],
         # One CLI verb per module (ros2cli style); other packages add their own.
         'mtrnn_lang.commands': [
@@ -45,18 +45,18 @@ setup(
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [
-            'command_parser = mtrnn_lang.parser_node',
-            'recorder = mtrnn_lang.recorder_node',
-            'mtrnn_controller = mtrnn_lang.controller_node',
-            'speech = mtrnn_lang.speech_node',
+            'command_parser = mtrnn_lang.nodes.parser_node',
+            'recorder = mtrnn_lang.nodes.recorder_node',
+            'mtrnn_controller = mtrnn_lang.nodes.controller_node',
+            'speech = mtrnn_lang.nodes.speech_node',
         ],
-        # Benchmark figures: a callable returning a list of bench.Figure.
+        # Benchmark figures: a callable returning a list of mtrnn_lang.bench.Figure.
         'mtrnn_lang.bench': [
-            'parser = mtrnn_lang.benchmarks:parser_figures',
-            'record = mtrnn_lang.benchmarks:record_figures',
-            'som = mtrnn_lang.benchmarks:som_figures',
-            'mtrnn = mtrnn_lang.benchmarks:mtrnn_figures',
-            'speech = mtrnn_lang.benchmarks_speech:speech_figures',
+            'parser = mtrnn_lang.bench.graph:parser_figures',
+            'record = mtrnn_lang.bench.learning:record_figures',
+            'som = mtrnn_lang.bench.learning:som_figures',
+            'mtrnn = mtrnn_lang.bench.learning:mtrnn_figures',
+            'speech = mtrnn_lang.bench.speech:speech_figures',
         ],
     },
 )

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
@@ -33,9 +33,11 @@ from trajectory_msgs.msg import JointTrajectory
 from . import objects
 from .effects import VERBS, Trace, acting_side, judge, observe
 from .joints import INDEX, MOTOR_JOINTS
+from .names import ACTION_DONE, ACTION_FAILED, Key, Topic
 from .node_main import spin
 from .pictures import frame_strip, write_png
 from .simulator import ICubSim, SimConfig
+from .status import make_level_status, status_values
 from .tracker import ObjectTracker
 
 FRAME = 'world'
@@ -86,15 +88,15 @@ class BridgeNode(Node):
         self.paused = False
         self.pending: list[tuple[float, dict[str, float]]] = []  # (sim time, targets) of trajectory points
 
-        self.status_pub = self.create_publisher(DiagnosticStatus, '/command_status', 10)
-        self.joint_pub = self.create_publisher(JointState, '/joint_states', 10)
-        self.clock_pub = self.create_publisher(Clock, '/clock', 10)
-        self.target_pub = self.create_publisher(PointStamped, '/tracker/target', 10)
-        self.fixated_pub = self.create_publisher(Bool, '/tracker/fixated', 10)
-        self.image_pub = self.create_publisher(Image, '/camera/image_raw', 2) if self.camera_every else None
-        self.pose_pubs = {n: self.create_publisher(PoseStamped, f'/objects/{n}/pose', 10) for n in objects.NAMES}
-        self.create_subscription(JointTrajectory, '/joint_trajectory', self.on_trajectory, 10)
-        self.create_subscription(DiagnosticStatus, '/command_status', self.on_status, 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
+        self.joint_pub = self.create_publisher(JointState, Topic.JOINT_STATES, 10)
+        self.clock_pub = self.create_publisher(Clock, Topic.CLOCK, 10)
+        self.target_pub = self.create_publisher(PointStamped, Topic.TRACKER_TARGET, 10)
+        self.fixated_pub = self.create_publisher(Bool, Topic.TRACKER_FIXATED, 10)
+        self.image_pub = self.create_publisher(Image, Topic.CAMERA, 2) if self.camera_every else None
+        self.pose_pubs = {n: self.create_publisher(PoseStamped, Topic.object_pose(n), 10) for n in objects.NAMES}
+        self.create_subscription(JointTrajectory, Topic.JOINT_TRAJECTORY, self.on_trajectory, 10)
+        self.create_subscription(DiagnosticStatus, Topic.COMMAND_STATUS, self.on_status, 10)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(SetBool, '~/pause', self.on_pause)
         self.create_service(Trigger, '~/step', self.on_step)
@@ -175,22 +177,22 @@ class BridgeNode(Node):
     def on_status(self, msg: DiagnosticStatus) -> None:
         if msg.name == self.get_name():
             return
-        values = {kv.key: kv.value for kv in msg.values}
-        if msg.level == DiagnosticStatus.OK and values.get('action') == 'done':
+        values = status_values(msg)
+        if msg.level == DiagnosticStatus.OK and values.get(Key.ACTION) == ACTION_DONE:
             if self.action is not None and self.action.settle is None:
                 self.action.settle = self.settle_ticks
             return
-        if values.get('action') == 'failed':
+        if values.get(Key.ACTION) == ACTION_FAILED:
             self.action = None
             return
-        noun = values.get('noun_word')
+        noun = values.get(Key.NOUN_WORD)
         if msg.level != DiagnosticStatus.OK or not noun:
             return
         if not self.track:
             if noun not in self.sim.objects:
                 self.get_logger().warning(f'asked to look at the {noun}, but the table has {list(self.sim.objects)}')
             self.tracker.set_target(noun if noun in objects.OBJECTS else None)
-        verb = values.get('verb_word')
+        verb = values.get(Key.VERB_WORD)
         if verb in VERBS and noun in self.sim.objects and self.action is None:
             pos, _ = self.sim.object_pose(noun)
             self.action = Action(verb, noun, acting_side(pos[1]), Trace(object_start=pos), self.sim.time)
@@ -212,17 +214,16 @@ class BridgeNode(Node):
             return
         self.action = None
         ok, why = judge(self.sim, act.verb, act.noun, act.side, act.trace)
-        values = {'verb_word': act.verb, 'noun_word': act.noun, 'achieved': str(ok).lower(), 'effect': why}
+        values = {Key.VERB_WORD: act.verb, Key.NOUN_WORD: act.noun, Key.ACHIEVED: str(ok).lower(), Key.EFFECT: why}
         if self.snapshot_dir:
             stem = Path(self.snapshot_dir) / f'{act.verb.replace(" ", "_")}_{act.noun}'
             end = self.sim.snapshot(**VIEW)
-            values['end_picture'] = str(write_png(f'{stem}_end.png', end))
+            values[Key.END_PICTURE] = str(write_png(f'{stem}_end.png', end))
             strip = frame_strip(act.frames + [self.sim.snapshot(320, 240, **VIEW)])
-            values['frames_picture'] = str(write_png(f'{stem}_frames.png', strip))
+            values[Key.FRAMES_PICTURE] = str(write_png(f'{stem}_frames.png', strip))
         message = f'{act.verb} the {act.noun}: {"achieved" if ok else "not achieved"} ({why})'
-        self.status_pub.publish(DiagnosticStatus(
-            level=DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, name=self.get_name(), message=message,
-            values=[KeyValue(key=k, value=v) for k, v in values.items()]))
+        self.status_pub.publish(make_level_status(
+            self.get_name(), DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, message, **values))
         (self.get_logger().info if ok else self.get_logger().warning)(message)
 
     # -- loop ----------------------------------------------------------------------------------

@@ -21,11 +21,11 @@ import numpy as np
 from . import objects as obj
 from .effects import VERBS, Trace, acting_side, judge, observe
 from .joints import INDEX, MOTOR_JOINTS
+from .names import STEPS  # ticks per demonstration (5 s at 20 Hz)
 from .simulator import HAND_HALF_WIDTH, PALM_DEPTH, ICubSim
 from .tracker import ObjectTracker
 
 FIST_REACH = 0.05  # palm centre to the knuckles of a loose fist, m
-STEPS = 100            # ticks per demonstration (5 s at 20 Hz)
 FIXATION_TICKS = 60    # at most, before the demonstration starts
 TRACKER_EVERY = 2      # ticks per tracker update (10 Hz)
 

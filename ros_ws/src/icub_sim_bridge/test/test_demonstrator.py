@@ -1,6 +1,7 @@
 """The scripted teacher achieves each verb's effect in physics, and the criteria can fail."""
 import numpy as np
 import pytest
+
 from icub_sim_bridge.demonstrator import STEPS, Demonstrator
 from icub_sim_bridge.effects import VERBS, Trace, achieved
 from icub_sim_bridge.simulator import ICubSim

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from icub_sim_bridge import objects
 from icub_sim_bridge.joints import MOTOR_JOINTS
 from icub_sim_bridge.motors import motor_map

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+
 from icub_sim_bridge import objects
 from icub_sim_bridge.simulator import ICubSim
 from icub_sim_bridge.tracker import ObjectTracker

@@ -3,10 +3,11 @@ import numpy as np
 import pytest
 import torch
 
-from mtrnn_lang.baselines import GatedConfig, GatedRNN, build, ctrnn_config, matched_hidden, parameter_count
-from mtrnn_lang.controller import MTRNNController
-from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
-from mtrnn_lang.training import TrainConfig, load_checkpoint, make_optimizer, save_checkpoint, train
+from mtrnn_lang.control.controller import MTRNNController
+from mtrnn_lang.learning.baselines import GatedConfig, GatedRNN, build, ctrnn_config, matched_hidden, parameter_count
+from mtrnn_lang.learning.checkpoint import load_checkpoint, save_checkpoint
+from mtrnn_lang.learning.mtrnn import MTRNN, MTRNNConfig
+from mtrnn_lang.learning.training import TrainConfig, make_optimizer, train
 from som_codec import layout
 from som_codec.codec import Codec, CodecConfig
 

@@ -3,8 +3,9 @@ import math
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from mtrnn_lang import dictionary
-from mtrnn_lang.command_parser import MAX_LENGTH, CommandParser
+
+from mtrnn_lang.language import dictionary
+from mtrnn_lang.language.command_parser import MAX_LENGTH, CommandParser
 
 P9 = CommandParser(dictionary.load('9x9'))
 P3 = CommandParser(dictionary.load('3x3'))

@@ -1,11 +1,13 @@
-"""The controller's numpy step is the MTRNN's closed-loop generation, decoded through the motor SOM."""
+"""The controller's step is the MTRNN's closed-loop generation, decoded through the motor SOM."""
 import numpy as np
 import pytest
 import torch
 
-from mtrnn_lang.controller import MTRNNController
-from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig
-from mtrnn_lang.training import OUTPUT_DECODE, TrainConfig, make_optimizer, save_checkpoint
+from mtrnn_lang.control.controller import MTRNNController
+from mtrnn_lang.learning.checkpoint import save_checkpoint
+from mtrnn_lang.learning.mtrnn import MTRNN, MTRNNConfig
+from mtrnn_lang.learning.rollout import OUTPUT_DECODE
+from mtrnn_lang.learning.training import TrainConfig, make_optimizer
 from som_codec import layout
 from som_codec.codec import Codec, CodecConfig
 

@@ -1,8 +1,9 @@
 import textwrap
 
 import pytest
-from mtrnn_lang import dictionary
-from mtrnn_lang.dictionary import DictionaryError
+
+from mtrnn_lang.language import dictionary
+from mtrnn_lang.language.dictionary import DictionaryError
 
 
 def test_bundled_9x9_matches_the_paper_table():

@@ -1,5 +1,5 @@
-from mtrnn_lang import dictionary
-from mtrnn_lang.holdout import SETS_9X9, held_out
+from mtrnn_lang.demos.holdout import SETS_9X9, held_out
+from mtrnn_lang.language import dictionary
 
 
 def test_9x9_sets_match_the_paper_and_name_words():

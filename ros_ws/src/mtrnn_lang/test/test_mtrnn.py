@@ -9,9 +9,10 @@ import pytest
 import torch
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from mtrnn_lang import kernel, mtrnn
-from mtrnn_lang.mtrnn import MTRNN, MTRNNConfig, kl_divergence
-from mtrnn_lang.training import CHECKPOINT, TrainConfig, load_checkpoint, step_major, stopping_rule, train
+from mtrnn_lang.learning import bptt, kernel
+from mtrnn_lang.learning.checkpoint import CHECKPOINT, load_checkpoint
+from mtrnn_lang.learning.mtrnn import MTRNN, MTRNNConfig, kl_divergence
+from mtrnn_lang.learning.training import TrainConfig, step_major, stopping_rule, train
 
 TINY = MTRNNConfig(io_groups=(3, 4), n_fast=5, n_slow=3, tau_io=2.0, tau_fast=3.0, tau_slow=7.0, init_range=0.3)
 
@@ -39,7 +40,7 @@ def training_pass(request, monkeypatch):
             yield request.param
     else:
         _require_kernel()
-        monkeypatch.setattr(mtrnn, 'ROWS_PER_TASK', 1)
+        monkeypatch.setattr(bptt, "ROWS_PER_TASK", 1)
         yield request.param
 
 

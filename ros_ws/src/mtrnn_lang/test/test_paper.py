@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from mtrnn_lang import paper
-from mtrnn_lang.dataset import Dataset
-from mtrnn_lang.dictionary import load as load_dictionary
+from mtrnn_lang.demos.dataset import Dataset
+from mtrnn_lang.experiments import paper
+from mtrnn_lang.language.dictionary import load as load_dictionary
 
 
 def test_full_plan_has_every_experiment_once():

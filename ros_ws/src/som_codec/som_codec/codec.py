@@ -97,14 +97,6 @@ class Codec:
         save_npz(path, {'format_version': np.array(1), **self.arrays()})
 
     @classmethod
-    def from_parameter(cls, node) -> 'Codec':
-        """The codec named by a node's ``codec_file`` parameter (declared here), or a clear error."""
-        path = node.declare_parameter('codec_file', '').value
-        if not path:
-            raise ValueError('parameter codec_file is empty: give the codec.npz that `mtrnn-lang train` wrote')
-        return cls.load(path)
-
-    @classmethod
     def load(cls, path: str | Path) -> 'Codec':
         arrays = load_npz(path)
         soms = {m: SOM.from_arrays(arrays, f'{m}/', where=f'{path} ({m})') for m in MODALITIES}

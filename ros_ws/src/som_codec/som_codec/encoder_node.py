@@ -6,24 +6,34 @@ published as a Float32MultiArray of the codec's IO size (704 by default).
 """
 
 import numpy as np
-from icub_sim_bridge.joints import MOTOR_JOINTS
-from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray
+
+from icub_sim_bridge.joints import MOTOR_JOINTS
+from icub_sim_bridge.names import Topic
+from icub_sim_bridge.node_main import spin
 
 from . import layout
 from .codec import Codec
 
 
+def codec_parameter(node) -> Codec:
+    """The codec named by the node's ``codec_file`` parameter (declared here), or a clear error."""
+    path = node.declare_parameter('codec_file', '').value
+    if not path:
+        raise ValueError('parameter codec_file is empty: give the codec.npz that `mtrnn-lang train` wrote')
+    return Codec.load(path)
+
+
 class EncoderNode(Node):
     def __init__(self):
         super().__init__('som_encoder')
-        self.codec = Codec.from_parameter(self)
+        self.codec = codec_parameter(self)
         self.command = None
-        self.pub = self.create_publisher(Float32MultiArray, '/som/code', 10)
-        self.create_subscription(Float32MultiArray, '/semantic_command', self.on_command, 10)
-        self.create_subscription(JointState, '/joint_states', self.on_joints, 10)
+        self.pub = self.create_publisher(Float32MultiArray, Topic.SOM_CODE, 10)
+        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, self.on_command, 10)
+        self.create_subscription(JointState, Topic.JOINT_STATES, self.on_joints, 10)
         self.get_logger().info(f'encoding steps into {self.codec.io_size} SOM units '
                                f'from {self.get_parameter("codec_file").value}')
 

@@ -25,6 +25,7 @@ MODALITIES = {
 def limits():
     """(lower, upper) of each of the 43 numbers: [0, 1] for verb and noun, joint limits for joints."""
     import numpy as np
+
     from icub_sim_bridge.motors import motor_map
     m = motor_map()
     return np.concatenate([[0.0, 0.0], m.lower]), np.concatenate([[1.0, 1.0], m.upper])

@@ -1,6 +1,7 @@
 """SOM library: topology, codes, exact decoding, determinism and files."""
 import numpy as np
 import pytest
+
 from som_codec.codec import Codec, CodecConfig
 from som_codec.som import SOM, SomConfig, SomFileError, save_npz
 

@@ -11,7 +11,7 @@ import os
 import sys
 from importlib.metadata import entry_points
 
-from ..ros import localhost_only
+from icub_sim_bridge.node_main import localhost_only
 
 EPILOG = """workflow: record demonstrations -> train SOMs and MTRNN -> evaluate -> paper.
 Run `mtrnn-lang COMMAND --help` for one command. ROS_AUTOMATIC_DISCOVERY_RANGE

@@ -12,7 +12,7 @@ from pathlib import Path
 
 
 def add_arguments(parser):
-    from ..launch import DEFAULT_PARAMS
+    from ..nodes.launch import DEFAULT_PARAMS
     parser.add_argument('--params', type=Path, default=DEFAULT_PARAMS,
                         help='ROS 2 params YAML; its top-level keys are the nodes to start '
                              '(default: the packaged config/graph.yaml)')
@@ -23,7 +23,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..launch import Graph, graph_nodes
+    from ..nodes.launch import Graph, graph_nodes
     try:
         names = graph_nodes(args.params)
     except ValueError as exc:

@@ -17,7 +17,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..dataset import load
+    from ..demos.dataset import load
     ds = load(args.folder)
     print(f'{args.folder}: {len(ds)} usable demonstrations of 100 steps x 43 numbers'
           + (f', {len(ds.skipped)} skipped' if ds.skipped else ''))
@@ -43,6 +43,7 @@ def plot(ds, path: Path, per_row: int = 3) -> None:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     from som_codec.layout import MODALITIES, STEP
 
     picks = []

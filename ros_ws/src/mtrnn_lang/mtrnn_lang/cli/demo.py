@@ -40,11 +40,13 @@ def run(args) -> int:
     from diagnostic_msgs.msg import DiagnosticStatus
     from std_msgs.msg import String
 
-    from .. import dictionary
-    from ..command_parser import CommandParser
-    from ..launch import DEFAULT_PARAMS, Graph
-    from ..ros import private_domain_id, spin_until
-    from ..status import TOPIC, status_values
+    from icub_sim_bridge.names import Key, Node, Topic
+    from icub_sim_bridge.status import status_values
+
+    from ..language import dictionary
+    from ..language.command_parser import CommandParser
+    from ..nodes.graph_client import private_domain_id, spin_until
+    from ..nodes.launch import DEFAULT_PARAMS, Graph
 
     parsed = CommandParser(dictionary.load('9x9')).parse(args.text)
     if not parsed.accepted:
@@ -54,9 +56,9 @@ def run(args) -> int:
         print(f'error: no checkpoint at {args.checkpoint}; train one with `make train` or give --checkpoint')
         return 1
     params = yaml.safe_load(DEFAULT_PARAMS.read_text())
-    params['icub_sim_bridge']['ros__parameters'].update(
+    params[Node.BRIDGE]['ros__parameters'].update(
         object=parsed.noun_word, location=args.location, gui=args.gui, snapshot_dir=str(args.out.resolve()))
-    params['mtrnn_controller'] = {'ros__parameters': {'checkpoint': str(args.checkpoint.resolve())}}
+    params[Node.CONTROLLER] = {'ros__parameters': {'checkpoint': str(args.checkpoint.resolve())}}
     args.out.mkdir(parents=True, exist_ok=True)
     params_file = args.out / 'graph.yaml'
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
@@ -69,14 +71,15 @@ def run(args) -> int:
         node = rclpy.create_node('mtrnn_lang_demo')
         try:
             statuses: list[DiagnosticStatus] = []
-            pub = node.create_publisher(String, '/command', 10)
-            node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 50)
+            pub = node.create_publisher(String, Topic.COMMAND, 10)
+            node.create_subscription(DiagnosticStatus, Topic.COMMAND_STATUS, statuses.append, 50)
 
             def up():   # every node is on the graph, and the controller hears the parser and the tracker
                 return (set(names) <= set(node.get_node_names()) and pub.get_subscription_count() > 0
-                        and node.count_subscribers(TOPIC) >= 2 and node.count_publishers(TOPIC) >= 3
-                        and node.count_subscribers('/semantic_command') >= 1
-                        and node.count_subscribers('/tracker/fixated') >= 1)
+                        and node.count_subscribers(Topic.COMMAND_STATUS) >= 2
+                        and node.count_publishers(Topic.COMMAND_STATUS) >= 3
+                        and node.count_subscribers(Topic.SEMANTIC_COMMAND) >= 1
+                        and node.count_subscribers(Topic.TRACKER_FIXATED) >= 1)
 
             def first(source, since=0):
                 return next((s for s in statuses[since:] if s.name == source), None)
@@ -87,36 +90,36 @@ def run(args) -> int:
             spin_until(node, lambda: False, 1.0)   # let discovery between the other nodes settle too
             print(f'graph up in {time.monotonic() - start:.1f} s; sending {args.text!r}')
             pub.publish(String(data=args.text))
-            if not spin_until(node, lambda: first('command_parser') is not None, 10.0):
+            if not spin_until(node, lambda: first(Node.PARSER) is not None, 10.0):
                 print('the parser did not answer')
                 return 1
-            reply = first('command_parser')
+            reply = first(Node.PARSER)
             values = status_values(reply)
             if reply.level != DiagnosticStatus.OK:
                 print(f'rejected: {reply.message}')
                 return 1
-            print(f'accepted: verb {values["verb"]} ({values["verb_word"]}), noun {values["noun"]} '
-                  f'({values["noun_word"]}); the iCub looks at the {values["noun_word"]} and acts')
+            print(f'accepted: verb {values[Key.VERB]} ({values[Key.VERB_WORD]}), noun {values[Key.NOUN]} '
+                  f'({values[Key.NOUN_WORD]}); the iCub looks at the {values[Key.NOUN_WORD]} and acts')
             t0 = time.monotonic()
-            if not spin_until(node, lambda: first('mtrnn_controller') is not None, 40.0):
+            if not spin_until(node, lambda: first(Node.CONTROLLER) is not None, 40.0):
                 print('the controller did not finish within 40 s')
                 return 1
-            done = first('mtrnn_controller')
+            done = first(Node.CONTROLLER)
             if done.level != DiagnosticStatus.OK:
                 print(f'the controller failed: {done.message}')
                 return 1
             print(f'controller: {done.message} ({time.monotonic() - t0:.1f} s)')
-            if not spin_until(node, lambda: first('icub_sim_bridge') is not None, 20.0):
+            if not spin_until(node, lambda: first(Node.BRIDGE) is not None, 20.0):
                 print('the simulator gave no verdict')
                 return 1
-            verdict = first('icub_sim_bridge')
+            verdict = first(Node.BRIDGE)
             result = status_values(verdict)
             print(f'result: {verdict.message}')
-            for key in ('frames_picture', 'end_picture'):
+            for key in (Key.FRAMES_PICTURE, Key.END_PICTURE):
                 if key in result:
                     print(f'  {key.replace("_", " ")}: {result[key]}')
             print(f'demo took {time.monotonic() - start:.1f} s')
-            return 1 if args.require_success and result.get('achieved') != 'true' else 0
+            return 1 if args.require_success and result.get(Key.ACHIEVED) != 'true' else 0
         finally:
             node.destroy_node()
             rclpy.try_shutdown()

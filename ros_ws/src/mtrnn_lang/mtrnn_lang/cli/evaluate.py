@@ -13,8 +13,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..paper import PAPER_RMS as PAPER
-
 
 def add_arguments(parser):
     parser.add_argument('--run', type=Path, required=True, help='a `mtrnn-lang train --out` folder')
@@ -28,14 +26,18 @@ def add_arguments(parser):
 def run(args) -> int:
     import numpy as np
 
-    from .. import dictionary, holdout
-    from ..dataset import load
-    from ..training import CHECKPOINT, OUTPUT_DECODE, closed_loop_rms, codec_from_arrays, load_checkpoint
+    from icub_sim_bridge.names import STEPS
+
+    from ..demos import holdout
+    from ..demos.dataset import load
+    from ..experiments.paper import PAPER_RMS as PAPER
+    from ..language import dictionary
+    from ..learning.checkpoint import CHECKPOINT, load_network
+    from ..learning.rollout import OUTPUT_DECODE, closed_loop_rms
     method = args.decode or OUTPUT_DECODE
 
     info = json.loads((args.run / 'run.json').read_text())
-    state = load_checkpoint(args.run / CHECKPOINT)
-    model, codec = state['model_obj'], codec_from_arrays(state['codec_arrays'])
+    model, codec, state = load_network(args.run / CHECKPOINT)
     d = dictionary.load(info['dataset'])
     ds = load(args.data, d)
     tr, te = ds.split(holdout.resolve(info['holdout'], d))
@@ -47,7 +49,7 @@ def run(args) -> int:
         if not len(part):
             continue
         rms = closed_loop_rms(model, codec, part.steps.astype(np.float64), method)
-        ranges = [float(rms[i:i + 20].mean()) for i in range(0, 100, 20)]
+        ranges = [float(rms[i:i + 20].mean()) for i in range(0, STEPS, 20)]
         results[name] = {'all': float(rms.mean()), 'ranges': ranges}
         print(f'{name:9s} closed-loop RMS {rms.mean():.4f}   steps 1-20 .. 81-100: '
               + ' '.join(f'{r:.4f}' for r in ranges))
@@ -66,7 +68,7 @@ def run(args) -> int:
 
 
 def physics_report(checkpoint, part, d, path) -> None:
-    from ..physics import success_rates, tally
+    from ..control.physics import success_rates, tally
     pairs = sorted(set(zip(part.verbs, part.nouns)))
     print(f'performing {len(pairs)} combinations at 6 locations in the simulator ...')
     outcomes = success_rates(checkpoint, pairs, d)
@@ -79,26 +81,10 @@ def physics_report(checkpoint, part, d, path) -> None:
 
 
 def plot_sequences(model, codec, part, path, method: str, count: int = 3) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     import numpy as np
-    import torch
 
-    from som_codec.layout import STEP
+    from ..experiments import plots
+    from ..learning.rollout import rollout
     steps = part.steps[:count].astype(np.float64)
-    gen = model.generate(torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32)), steps.shape[1]).numpy()
-    decoded = np.clip(codec.decode(gen.astype(np.float64), method), 0.0, 1.0)
-    fig, axes = plt.subplots(1, len(steps), figsize=(5 * len(steps), 3.2), squeeze=False)
-    for k, ax in enumerate(axes[0]):
-        moving = np.argsort(-steps[k].std(0))[:6]
-        for j in moving:
-            line, = ax.plot(steps[k][:, j], lw=1.2, label=STEP[j])
-            ax.plot(decoded[k][:, j], '--', lw=1.0, color=line.get_color())
-        ax.set_title(f'{part.verbs[k]} {part.nouns[k]} @ {part.locations[k]} (solid: demo, dashed: MTRNN)',
-                     fontsize=8)
-        ax.set_xlabel('step')
-    axes[0][0].legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, dpi=80)
-    plt.close(fig)
+    generated = rollout(model, codec, steps[:, 0], steps.shape[1], method)
+    plots.trajectories(steps, generated, plots.sequence_titles(part, range(len(steps))), path)

@@ -32,7 +32,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from .. import dictionary, speech
+    from ..language import dictionary, speech
 
     recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
                                    speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold)
@@ -63,8 +63,8 @@ def _microphone(recognizer):
     import shlex
     import subprocess
 
-    from ..speech import utterances
-    from ..speech_node import CAPTURE, _until_empty, capture_devices
+    from ..language.speech import utterances
+    from ..nodes.speech_node import CAPTURE, _until_empty, capture_devices
     if not capture_devices():
         print('error: no microphone (no capture device in /proc/asound/pcm); give a FILE.wav', file=sys.stderr)
         return None
@@ -83,8 +83,8 @@ def _microphone(recognizer):
 def _with_parser(args, results) -> int:
     import rclpy
 
-    from ..launch import DEFAULT_PARAMS, start_node
-    from .send import CommandClient
+    from ..nodes.graph_client import CommandClient
+    from ..nodes.launch import DEFAULT_PARAMS, start_node
 
     rclpy.init()
     node = rclpy.create_node(f'mtrnn_lang_listen_{os.getpid()}')

@@ -1,6 +1,6 @@
 """Rerun the paper's experiments and write DIR/README.md with every table beside the paper's numbers.
 
-The experiments of DESIGN.md section 6: the 12-setting x 3-trial parameter
+The experiments of docs/paper-numbers.md: the 12-setting x 3-trial parameter
 sweep; generalisation on held-out sets 1-3 (RMS per 20 steps, and every
 held-out combination at every location performed in physics); LSTM, GRU and
 single-timescale CTRNN baselines of the MTRNN's size; input removal (verb,
@@ -40,10 +40,10 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from .. import dictionary
-    from ..dataset import load
-    from ..paper import Plan, jobs
-    from ..paper_report import write_report
+    from ..demos.dataset import load
+    from ..experiments.paper import Plan, jobs
+    from ..experiments.report import write_report
+    from ..language import dictionary
 
     if not args.data.is_dir():
         print(f'error: {args.data}: no demonstrations; record them with `mtrnn-lang record --out {args.data}`')
@@ -80,7 +80,7 @@ def run(args) -> int:
 
 
 def _finished(root: Path, all_jobs) -> dict:
-    from ..paper import RESULT
+    from ..experiments.paper import RESULT
     out = {}
     for j in all_jobs:
         path = root / 'runs' / j.name / RESULT
@@ -98,7 +98,7 @@ def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
     import ray
     from tqdm import tqdm
 
-    from ..paper import run_job
+    from ..experiments.paper import run_job
     if args.address:
         ray.init(address=args.address, log_to_driver=False)
     else:   # a private local cluster on loopback only, no dashboard

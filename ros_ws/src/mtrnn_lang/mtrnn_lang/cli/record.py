@@ -27,14 +27,14 @@ def run(args) -> int:
 
     from tqdm import tqdm
 
-    from .. import dictionary
-    from ..recording import (
+    from ..demos.recording import (
         _init_worker,
         _record_in_worker,
         finished,
         jobs,
         write_manifest,
     )
+    from ..language import dictionary
 
     d = dictionary.load(args.dictionary, args.dictionary_file)
     from icub_sim_bridge.effects import VERBS

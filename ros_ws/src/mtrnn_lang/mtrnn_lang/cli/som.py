@@ -21,12 +21,13 @@ def add_arguments(parser):
 
 def run(args) -> int:
     import numpy as np
-    from som_codec.codec import Codec
-    from som_codec.layout import MODALITIES
 
-    from .. import dictionary
-    from ..dataset import load
-    from ..holdout import held_out
+    from som_codec.codec import Codec
+    from som_codec.layout import MODALITIES, STEP_DIM
+
+    from ..demos.dataset import load
+    from ..demos.holdout import held_out
+    from ..language import dictionary
     ds = load(args.data, dictionary.load(args.dictionary))
     train, test = ds.split(held_out(args.holdout, ds.dictionary) if args.holdout != 'none' else set())
     print(f'training SOMs on {len(train)} sequences ({len(test)} held out)')
@@ -34,7 +35,7 @@ def run(args) -> int:
     codec = Codec.fit(train.steps)
     print(f'trained in {time.perf_counter() - t0:.1f} s')
     check = test if len(test) else train
-    x = check.steps.reshape(-1, 43)[:: max(1, len(check) * 100 // 3000)].astype(np.float64)
+    x = check.steps.reshape(-1, STEP_DIM)[:: max(1, len(check) * 100 // 3000)].astype(np.float64)
     for m, s in codec.soms.items():
         print(f'  {m:8s} decode RMS on {"held-out" if len(test) else "training"} steps: '
               f'{s.decode_rms(x[:, MODALITIES[m]]):.5f} (normalised units)')

@@ -33,18 +33,13 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    import dataclasses
-
-    import numpy as np
-    import torch
     import yaml
 
-    from som_codec.codec import Codec
-
-    from .. import dictionary, holdout
-    from ..dataset import load
-    from ..mtrnn import MTRNN, MTRNNConfig
-    from ..training import TrainConfig, train
+    from ..demos import holdout
+    from ..demos.dataset import load
+    from ..language import dictionary
+    from ..learning.checkpoint import CHECKPOINT, ship_checkpoint
+    from ..learning.recipe import fit, prepare, split_overrides
 
     d = dictionary.load(args.dataset)
     pairs = holdout.resolve(args.holdout, d)
@@ -53,49 +48,32 @@ def run(args) -> int:
     if not len(tr):
         print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
         return 2
-    overrides = yaml.safe_load(args.config.read_text()) if args.config else {}
-    mfields = {f.name for f in dataclasses.fields(MTRNNConfig)}
-    tfields = {f.name for f in dataclasses.fields(TrainConfig)}
-    unknown = set(overrides) - mfields - tfields
-    if unknown:
-        print(f'error: {args.config}: unknown fields {sorted(unknown)}; known: {sorted(mfields | tfields)}')
+    try:
+        network, training = split_overrides(yaml.safe_load(args.config.read_text()) if args.config else {},
+                                             str(args.config))
+    except ValueError as exc:
+        print(f'error: {exc}')
         return 2
-    tcfg = TrainConfig(**{k: v for k, v in overrides.items() if k in tfields})
     if args.epochs:
-        tcfg.epochs = args.epochs
+        training['epochs'] = args.epochs
     if args.optimizer:
-        tcfg.optimizer = args.optimizer
+        training['optimizer'] = args.optimizer
     if args.stop_relative is not None:
-        tcfg.stop_relative = args.stop_relative
-    args.out.mkdir(parents=True, exist_ok=True)
-    codec_path = args.out / 'codec.npz'
-    if codec_path.exists():
-        codec = Codec.load(codec_path)
-        print(f'reusing SOMs from {codec_path}')
-    else:
-        print(f'training SOMs on {len(tr)} sequences ...')
-        codec = Codec.fit(tr.steps)
-        codec.save(codec_path)
-    mkw = {k: v for k, v in overrides.items() if k in mfields}
-    mkw['io_groups'] = tuple(codec.soms[m].units for m in codec.soms)
-    if mkw.get('per_sequence_init'):
-        mkw['per_sequence_init'] = len(tr)
-    mcfg = MTRNNConfig(**mkw)
+        training['stop_relative'] = args.stop_relative
+    run = prepare(args.out, tr.steps, network, training)
+    mcfg, tcfg = run.network, run.train
     (args.out / 'run.json').write_text(json.dumps({
         'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
         'held_out_pairs': sorted(pairs), 'mtrnn': mcfg.as_dict(), 'train': tcfg.__dict__}, indent=2))
-    targets = torch.from_numpy(codec.encode(tr.steps).astype(np.float32))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out; optimiser {tcfg.optimizer}')
-    history = train(MTRNN(mcfg), targets, args.out, tcfg, codec.arrays(),
-                    meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
+    history = fit(run, args.out, meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
     if history:
         seconds = history[-1].get('seconds')   # absent from checkpoints written before it was kept
         took = f' after {seconds:.0f} s ({seconds / 60:.1f} min) of training' if seconds is not None else ''
         print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}{took}; '
-              f'checkpoint {args.out / "checkpoint.pt"}')
+              f'checkpoint {args.out / CHECKPOINT}')
     if args.ship:
-        from ..training import CHECKPOINT, ship_checkpoint
         path = ship_checkpoint(args.out / CHECKPOINT, args.ship)
         print(f'shipped {path} ({path.stat().st_size / 1e6:.1f} MB)')
     return 0

@@ -14,7 +14,7 @@ from pathlib import Path
 import yaml
 
 FORMAT = 1
-DEFAULT_FILE = resources.files(__package__) / 'data' / 'dictionary.yaml'
+DEFAULT_FILE = resources.files('mtrnn_lang') / 'data' / 'dictionary.yaml'
 WORD_RE = re.compile(r'^[a-z]+( [a-z]+)*$')
 
 

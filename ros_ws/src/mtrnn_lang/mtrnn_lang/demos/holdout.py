@@ -6,7 +6,7 @@ index into the 3x3 dictionary. Each combination removes all six locations.
 """
 from __future__ import annotations
 
-from .dictionary import Dictionary
+from ..language.dictionary import Dictionary
 
 SETS_9X9 = {
     'set1': [(0.0, 0.0), (0.1, 0.1), (0.2, 0.2), (0.3, 0.3), (0.4, 0.4), (0.5, 0.5), (0.6, 0.6), (0.7, 0.7),

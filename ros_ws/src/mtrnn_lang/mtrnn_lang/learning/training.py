@@ -1,35 +1,24 @@
 """Training the MTRNN on SOM-coded demonstrations: a few small functions and one loop.
 
-A checkpoint holds everything to rebuild and resume: the MTRNN config, the SOM
-codec, the weights, the optimiser state, the epoch and the history (loss and
-training seconds so far, per epoch: the time counts on across resumes; from 0
-again for a checkpoint written before the history kept seconds). It is
-written atomically (temporary file, then rename); a NaN or inf loss stops
-training and leaves the last good checkpoint in place. The loss goes to
-RUN/train_log.csv and to TensorBoard (RUN/tensorboard: `tensorboard --logdir RUN`).
+The checkpoint (``checkpoint.py``) holds everything to rebuild and resume; the
+history keeps the loss and the training seconds so far, per epoch, so the time
+counts on across resumes (from 0 again for a checkpoint written before the
+history kept seconds). A NaN or inf loss stops training and leaves the last good
+checkpoint in place. The loss goes to RUN/train_log.csv and to TensorBoard
+(RUN/tensorboard: `tensorboard --logdir RUN`).
 """
 from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 
+from .checkpoint import CHECKPOINT, save_checkpoint
 from .mtrnn import MTRNN, target_entropy
-
-CHECKPOINT = 'checkpoint.pt'
-# How network outputs are decoded through the SOMs: the log-linear inverse (exact on codes that
-# encode() made). The probability-weighted mean of the prototypes has a smaller RMS on imperfect
-# outputs, but it is biased towards the map's centre: replaying even perfect codes decoded that way,
-# the iCub no longer lifts or pushes (0 of 6 lift/push demonstrations against 6 of 6), and a network
-# after 300 epochs achieved 0 of 24 actions with it against 6 of 24 with the log-linear inverse.
-OUTPUT_DECODE = 'loglinear'
 
 
 @dataclass
@@ -69,43 +58,6 @@ def learning_rate(cfg: TrainConfig, epoch: int) -> float:
     return max(cfg.lr_min, cfg.lr * 0.5 ** (epoch / cfg.lr_halflife))
 
 
-def save_checkpoint(path: Path, model: MTRNN, optimizer, epoch: int, history: list, codec_arrays: dict,
-                    train_cfg: TrainConfig, meta: dict) -> None:
-    state = {'config': model.config.as_dict(), 'model': model.state_dict(), 'optimizer': optimizer.state_dict(),
-             'epoch': epoch, 'history': history, 'train_config': train_cfg.__dict__,
-             'codec': {k: torch.from_numpy(np.asarray(v)) for k, v in codec_arrays.items()}, 'meta': meta}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
-    os.close(fd)
-    torch.save(state, tmp)
-    os.replace(tmp, path)
-
-
-def load_checkpoint(path: str | Path) -> dict:
-    path = Path(path)
-    if not path.exists():
-        raise FileNotFoundError(f'{path}: no checkpoint; train one with `mtrnn-lang train`')
-    state = torch.load(path, map_location='cpu', weights_only=True)
-    from .baselines import from_config
-    model = from_config(state['config'])   # an MTRNN, or a baseline network
-    model.load_state_dict(state['model'])
-    state['model_obj'] = model
-    state['codec_arrays'] = {k: v.numpy() for k, v in state['codec'].items()}
-    return state
-
-
-def ship_checkpoint(src: Path, dst: Path) -> Path:
-    """A copy of a checkpoint without the optimiser state: enough to generate, a third of the size."""
-    state = torch.load(src, map_location='cpu', weights_only=True)
-    state['optimizer'] = {}
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=dst.parent, suffix='.tmp')
-    os.close(fd)
-    torch.save(state, tmp)
-    os.chmod(tmp, 0o644)   # a package file: readable by everyone
-    os.replace(tmp, dst)
-    return dst
-
-
 def _tensorboard(out: Path, start_epoch: int, log):
     try:
         from torch.utils.tensorboard import SummaryWriter
@@ -113,12 +65,6 @@ def _tensorboard(out: Path, start_epoch: int, log):
         log(f'no TensorBoard log ({exc}); the CSV log is written')
         return None
     return SummaryWriter(str(out / 'tensorboard'), purge_step=start_epoch or None)
-
-
-def codec_from_arrays(arrays: dict):
-    from som_codec.codec import MODALITIES, Codec
-    from som_codec.som import SOM
-    return Codec({m: SOM.from_arrays(arrays, f'{m}/', where='checkpoint') for m in MODALITIES})
 
 
 def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, codec_arrays: dict,
@@ -236,18 +182,3 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
         optimizer.step()
         total += loss.item() * len(idx)
     return total / n
-
-
-def closed_loop_rms(model: MTRNN, codec, steps: np.ndarray, method: str = OUTPUT_DECODE,
-                    dims: slice = slice(2, None)) -> np.ndarray:
-    """Per-step RMS (T,) of closed-loop generation from step 0 against ``steps`` (N, T, 43).
-
-    Normalised units, decoded through the SOMs, over ``dims`` of the 43-number step: by default
-    the 41 joints (vision and motor); layout.MODALITIES['motor'] for the motor output alone.
-    """
-    codes = torch.from_numpy(codec.encode(steps[:, 0]).astype(np.float32))
-    gen = model.generate(codes, steps.shape[1]).numpy().astype(np.float64)
-    # Joints cannot leave their limits: decoded values are clipped to [0, 1], as the controller does.
-    decoded = np.clip(codec.decode(gen.reshape(-1, gen.shape[-1]), method).reshape(steps.shape), 0.0, 1.0)
-    err = (decoded[..., dims] - steps[..., dims]) ** 2
-    return np.sqrt(err.mean(axis=(0, 2)))

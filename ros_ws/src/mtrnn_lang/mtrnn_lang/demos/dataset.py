@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .dictionary import Dictionary
-from .recording import MANIFEST
+from icub_sim_bridge.names import STEPS, Topic, sequence_index
+from som_codec.layout import STEP_DIM
 
-STEPS = 100
+from ..language.dictionary import Dictionary
+from .recording import MANIFEST
 
 
 @dataclass
@@ -30,7 +31,7 @@ class Dataset:
     verbs: list[str]
     nouns: list[str]
     locations: list[int]
-    indices: list[int]                     # verb * 54 + noun * 6 + location
+    indices: list[int]                     # names.sequence_index: verb * 54 + noun * 6 + location
     achieved: list[bool]
     bags: list[str]
     dictionary: Dictionary
@@ -76,7 +77,7 @@ def read_joint_states(path: Path) -> np.ndarray:
 
     from .bags import read_bag
     rows = []
-    for _, _, msg in read_bag(path, ['/joint_states']):
+    for _, _, msg in read_bag(path, [Topic.JOINT_STATES]):
         index = {n: i for i, n in enumerate(msg.name)}
         missing = [n for n in MOTOR_JOINTS if n not in index]
         if missing:
@@ -91,7 +92,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
     """Every usable demonstration under ``folder`` (a `mtrnn-lang record` output)."""
     from som_codec.layout import normalise
 
-    from . import dictionary as dictionaries
+    from ..language import dictionary as dictionaries
     folder = Path(folder)
     if not folder.is_dir():
         raise FileNotFoundError(f'{folder}: no such dataset folder; record one with `mtrnn-lang record --out {folder}`')
@@ -112,9 +113,9 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
         # Contact can push a finger a little past its stop; the data stay within the limits.
         steps.append(np.clip(normalise(np.concatenate([language, joints], axis=1)), 0.0, 1.0))
         keep.append(row)
-    arr = np.asarray(steps, dtype=np.float32).reshape(-1, STEPS, 43)
+    arr = np.asarray(steps, dtype=np.float32).reshape(-1, STEPS, STEP_DIM)
     verbs_sorted = sorted(d.verbs, key=d.verbs.get)
     nouns_sorted = sorted(d.nouns, key=d.nouns.get)
     return Dataset(arr, [r['verb'] for r in keep], [r['noun'] for r in keep], [r['location'] for r in keep],
-                   [verbs_sorted.index(r['verb']) * 54 + nouns_sorted.index(r['noun']) * 6 + r['location']
+                   [sequence_index(verbs_sorted.index(r['verb']), nouns_sorted.index(r['noun']), r['location'])
                     for r in keep], [r['achieved'] for r in keep], [r['bag'] for r in keep], d, skipped)

@@ -14,20 +14,22 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
-from icub_sim_bridge.node_main import spin
-from icub_sim_bridge.objects import NAMES
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float32MultiArray, String
 
-from .bags import BagWriter
+from icub_sim_bridge.names import Topic
+from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.objects import NAMES
+
+from ..demos.bags import BagWriter
 
 TOPICS = {
-    '/command': String, '/semantic_command': Float32MultiArray, '/command_status': DiagnosticStatus,
-    '/joint_states': JointState, '/tracker/target': PointStamped, '/tracker/fixated': Bool, '/clock': Clock,
+    Topic.COMMAND: String, Topic.SEMANTIC_COMMAND: Float32MultiArray, Topic.COMMAND_STATUS: DiagnosticStatus,
+    Topic.JOINT_STATES: JointState, Topic.TRACKER_TARGET: PointStamped, Topic.TRACKER_FIXATED: Bool,
+    Topic.CLOCK: Clock,
 }
-OBJECT_TOPIC = '/objects/{}/pose'
 
 
 class RecorderNode(Node):
@@ -42,7 +44,7 @@ class RecorderNode(Node):
         self.writer = BagWriter(out / name, metadata={'recorded_by': 'recorder node'})
         self.count = 0
         topics = dict(TOPICS)
-        topics.update({OBJECT_TOPIC.format(n): PoseStamped for n in objects})
+        topics.update({Topic.object_pose(n): PoseStamped for n in objects})
         for topic, msgtype in topics.items():
             self.create_subscription(msgtype, topic, lambda msg, t=topic: self.on_message(t, msg), 50)
         self.started = time.monotonic()

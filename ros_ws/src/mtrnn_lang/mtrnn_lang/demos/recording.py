@@ -8,8 +8,9 @@ tick /clock, /joint_states, /objects/<noun>/pose, and the tracker's
 verb, noun, location, index, seed and whether the verb's effect was achieved;
 the manifest is rebuilt from those, so a bag is the single source of truth.
 
-Runs in-process (no DDS): recording 486 demonstrations at real time through the
-graph would take 40 minutes; the bytes written are the same rclpy messages.
+Runs in-process (no DDS, no rclpy): recording 486 demonstrations at real time
+through the graph would take 40 minutes; the messages are built with
+bags.message and serialise to the same bytes as the graph's rclpy messages.
 """
 from __future__ import annotations
 
@@ -19,8 +20,10 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .bags import PARTIAL, BagWriter, bag_metadata
-from .dictionary import Dictionary
+from icub_sim_bridge.names import N_LOCATIONS, Key, Node, Topic, sequence_index
+
+from ..language.dictionary import Dictionary
+from .bags import PARTIAL, BagWriter, bag_metadata, message
 
 MANIFEST = 'manifest.jsonl'
 
@@ -33,7 +36,7 @@ class Job:
     noun: str
     location: int
     seed: int
-    index: int   # verb * 54 + noun * 6 + location (DESIGN.md section 4)
+    index: int   # names.sequence_index: verb * 54 + noun * 6 + location
 
     @property
     def name(self) -> str:
@@ -47,11 +50,11 @@ def jobs(dictionary: Dictionary, verbs=None, nouns=None, locations=None, seed: i
     out = []
     for v, verb in enumerate(all_verbs):
         for n, noun in enumerate(all_nouns):
-            for loc in range(6):
+            for loc in range(N_LOCATIONS):
                 if (verbs and verb not in verbs) or (nouns and noun not in nouns) or \
                         (locations is not None and loc not in locations):
                     continue
-                index = v * 54 + n * 6 + loc
+                index = sequence_index(v, n, loc)
                 out.append(Job(verb, noun, loc, seed * 1000 + index, index))
     return out
 
@@ -102,13 +105,8 @@ class Recorder:
 
     def record(self, job: Job, out: Path) -> dict:
         """Perform ``job`` and write its bag to ``out/bags/<name>``; returns its manifest row."""
-        from builtin_interfaces.msg import Time
-        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-        from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
+        from icub_sim_bridge.demonstrator import TRACKER_EVERY
         from icub_sim_bridge.joints import MOTOR_JOINTS
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import JointState
-        from std_msgs.msg import Bool, Float32MultiArray, Header, String
 
         sim, teacher = self.sim, self.teacher
         verb_value, noun_value = self.dictionary.verbs[job.verb], self.dictionary.nouns[job.noun]
@@ -119,37 +117,40 @@ class Recorder:
         def stamp():
             t = sim.time - t0[0]
             ns = int(round(t * 1e9))
-            return ns, Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            return ns, message('builtin_interfaces/msg/Time', sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
         def on_start():
             t0[0] = sim.time
             ns, _ = stamp()
             text = f'{job.verb} the {job.noun}'
-            writer.write_msg('/command', String(data=text), ns)
-            writer.write_msg('/semantic_command', Float32MultiArray(data=[verb_value, noun_value]), ns)
-            writer.write_msg('/command_status', DiagnosticStatus(
-                level=DiagnosticStatus.OK, name='command_parser', message=f'{job.verb} {job.noun}',
-                values=[KeyValue(key=k, value=v) for k, v in (
-                    ('text', text), ('verb', f'{verb_value:.1f}'), ('noun', f'{noun_value:.1f}'),
-                    ('verb_word', job.verb), ('noun_word', job.noun))]), ns)
+            writer.write_msg(Topic.COMMAND, message('std_msgs/msg/String', data=text), ns)
+            writer.write_msg(Topic.SEMANTIC_COMMAND, message('std_msgs/msg/Float32MultiArray',
+                                                             data=[verb_value, noun_value]), ns)
+            values = {Key.TEXT: text, Key.VERB: f'{verb_value:.1f}', Key.NOUN: f'{noun_value:.1f}',
+                      Key.VERB_WORD: job.verb, Key.NOUN_WORD: job.noun}
+            writer.write_msg(Topic.COMMAND_STATUS, message(
+                'diagnostic_msgs/msg/DiagnosticStatus', level=OK, name=Node.PARSER, message=f'{job.verb} {job.noun}',
+                values=[message('diagnostic_msgs/msg/KeyValue', key=k, value=v) for k, v in values.items()]), ns)
 
         def on_tick(t):
             ns, st = stamp()
-            header = Header(stamp=st, frame_id='world')
-            writer.write_msg('/clock', Clock(clock=st), ns)
+            header = message('std_msgs/msg/Header', stamp=st, frame_id='world')
+            writer.write_msg(Topic.CLOCK, message('rosgraph_msgs/msg/Clock', clock=st), ns)
             q, qd = sim.joint_state()
-            writer.write_msg('/joint_states', JointState(header=Header(stamp=st), name=list(MOTOR_JOINTS),
-                                                         position=q.tolist(), velocity=qd.tolist()), ns)
+            writer.write_msg(Topic.JOINT_STATES, message(
+                'sensor_msgs/msg/JointState', header=message('std_msgs/msg/Header', stamp=st),
+                name=list(MOTOR_JOINTS), position=q, velocity=qd), ns)
             p, q = sim.object_pose(job.noun)
-            writer.write_msg(f'/objects/{job.noun}/pose', PoseStamped(header=header, pose=Pose(
-                position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
-                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))), ns)
+            writer.write_msg(Topic.object_pose(job.noun), message('geometry_msgs/msg/PoseStamped', header=header,
+                             pose=message('geometry_msgs/msg/Pose', position=point(p), orientation=message(
+                                 'geometry_msgs/msg/Quaternion', x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                 w=float(q[3])))), ns)
             last = teacher.tracker.last
-            if t % 2 == 0:
-                writer.write_msg('/tracker/fixated', Bool(data=bool(last.fixated)), ns)
+            if t % TRACKER_EVERY == 0:
+                writer.write_msg(Topic.TRACKER_FIXATED, message('std_msgs/msg/Bool', data=bool(last.fixated)), ns)
                 if last.seen and last.target is not None:
-                    writer.write_msg('/tracker/target', PointStamped(header=header, point=Point(
-                        x=float(last.target[0]), y=float(last.target[1]), z=float(last.target[2]))), ns)
+                    writer.write_msg(Topic.TRACKER_TARGET, message(
+                        'geometry_msgs/msg/PointStamped', header=header, point=point(last.target)), ns)
 
         try:
             demo = teacher.demonstrate(job.verb, job.noun, job.location, job.seed, on_tick=on_tick,
@@ -165,12 +166,20 @@ class Recorder:
         return {'bag': f'bags/{job.name}', **meta, 'achieved': demo.achieved}
 
 
+OK = 0   # diagnostic_msgs/DiagnosticStatus.OK
+
+
+def point(p):
+    """A geometry_msgs/Point from three numbers."""
+    return message('geometry_msgs/msg/Point', x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
 _WORKER: Recorder | None = None
 
 
 def _init_worker(dictionary_name: str, dictionary_file: str | None) -> None:
     global _WORKER
-    from . import dictionary
+    from ..language import dictionary
     _WORKER = Recorder(dictionary.load(dictionary_name, dictionary_file))
 
 

@@ -11,17 +11,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from icub_sim_bridge import objects
 from icub_sim_bridge.demonstrator import TRACKER_EVERY, Demonstrator
 from icub_sim_bridge.effects import Trace, acting_side, judge, observe
+from icub_sim_bridge.names import STEPS
 from icub_sim_bridge.simulator import ICubSim
-
 from som_codec import layout
 
+from ..language.dictionary import Dictionary
 from .controller import MTRNNController
-from .dictionary import Dictionary
 
-STEPS = 100
 SETTLE_TICKS = 10   # as the bridge: the object settles before it is judged
 
 

@@ -12,25 +12,24 @@ from __future__ import annotations
 import numpy as np
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
-from icub_sim_bridge.joints import MOTOR_JOINTS
-from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from icub_sim_bridge.joints import MOTOR_JOINTS
+from icub_sim_bridge.names import ACTION_DONE, ACTION_FAILED, STEPS, Key, Topic
+from icub_sim_bridge.names import Node as Names
+from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.status import make_status
 from som_codec import layout
 
-from .controller import MTRNNController
-from .status import TOPIC as STATUS_TOPIC
-from .status import make_status
-
-STEPS = 100
+from ..control.controller import MTRNNController
 
 
 class ControllerNode(Node):
     def __init__(self):
-        super().__init__('mtrnn_controller')
+        super().__init__(Names.CONTROLLER)
         checkpoint = self.declare_parameter('checkpoint', '').value
         if not checkpoint:
             raise ValueError('parameter checkpoint is empty: give RUN/checkpoint.pt from `mtrnn-lang train`')
@@ -44,19 +43,19 @@ class ControllerNode(Node):
         self.joints = None
         self.fixated = False
         self.period = 1.0 / rate
-        self.traj_pub = self.create_publisher(JointTrajectory, '/joint_trajectory', 10)
-        self.status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
-        self.create_subscription(Float32MultiArray, '/semantic_command', self.on_command, 10)
-        self.create_subscription(JointState, '/joint_states', self.on_joints, 10)
-        self.create_subscription(Bool, '/tracker/fixated', self.on_fixated, 10)
+        self.traj_pub = self.create_publisher(JointTrajectory, Topic.JOINT_TRAJECTORY, 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
+        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, self.on_command, 10)
+        self.create_subscription(JointState, Topic.JOINT_STATES, self.on_joints, 10)
+        self.create_subscription(Bool, Topic.TRACKER_FIXATED, self.on_fixated, 10)
         self.create_timer(self.period, self.tick)
         self.get_logger().info(f'MTRNN controller ready ({checkpoint}, feedback {feedback})')
 
     def report(self, ok: bool, message: str) -> None:
         """OK with action=done when the action ends, ERROR with action=failed when it cannot start."""
         verb, noun = self.command if self.command is not None else ('', '')
-        self.status_pub.publish(make_status(self.get_name(), ok, message, verb=f'{verb:.1f}', noun=f'{noun:.1f}',
-                                            action='done' if ok else 'failed'))
+        self.status_pub.publish(make_status(self.get_name(), ok, message, **{
+            Key.VERB: f'{verb:.1f}', Key.NOUN: f'{noun:.1f}', Key.ACTION: ACTION_DONE if ok else ACTION_FAILED}))
         (self.get_logger().info if ok else self.get_logger().warning)(message)
 
     def on_command(self, msg: Float32MultiArray) -> None:
@@ -66,8 +65,8 @@ class ControllerNode(Node):
             verb, noun = msg.data
             self.status_pub.publish(make_status(
                 self.get_name(), False, f'busy: still performing verb {self.command[0]:.1f} noun '
-                                        f'{self.command[1]:.1f}; command rejected', verb=f'{verb:.1f}',
-                noun=f'{noun:.1f}'))
+                                        f'{self.command[1]:.1f}; command rejected',
+                **{Key.VERB: f'{verb:.1f}', Key.NOUN: f'{noun:.1f}'}))
             return
         self.command = (float(msg.data[0]), float(msg.data[1]))
         self.fixated = False

@@ -1,27 +1,29 @@
 """command_parser node: /command (String) -> /semantic_command [verb, noun] + /command_status."""
 from diagnostic_msgs.msg import DiagnosticStatus
-from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from std_msgs.msg import Float32MultiArray, MultiArrayDimension, String
 
-from . import dictionary
-from .command_parser import CommandParser
-from .status import TOPIC as STATUS_TOPIC
-from .status import make_status
+from icub_sim_bridge.names import Key, Topic
+from icub_sim_bridge.names import Node as Names
+from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.status import make_status
+
+from ..language import dictionary
+from ..language.command_parser import CommandParser
 
 
 class CommandParserNode(Node):
     """Parses each command; publishes the semantic command or says why not."""
 
     def __init__(self):
-        super().__init__('command_parser')
+        super().__init__(Names.PARSER)
         name = self.declare_parameter('dictionary', '9x9').value
         path = self.declare_parameter('dictionary_file', '').value
         # A bad dictionary stops the node at start-up with the loader's message.
         self.parser = CommandParser(dictionary.load(name, path or None))
-        self.semantic_pub = self.create_publisher(Float32MultiArray, '/semantic_command', 10)
-        self.status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
-        self.create_subscription(String, '/command', self.on_command, 10)
+        self.semantic_pub = self.create_publisher(Float32MultiArray, Topic.SEMANTIC_COMMAND, 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
+        self.create_subscription(String, Topic.COMMAND, self.on_command, 10)
         self.get_logger().info(f'parsing /command with the {name} dictionary')
 
     def on_command(self, msg: String) -> None:
@@ -29,14 +31,14 @@ class CommandParserNode(Node):
         text = result.text.encode('unicode_escape').decode('ascii')  # printable in logs and values
         if not result.accepted:
             self.get_logger().warning(f'rejected {text!r}: {result.message}')
-            self.status_pub.publish(make_status(self.get_name(), False, result.message, text=text))
+            self.status_pub.publish(make_status(self.get_name(), False, result.message, **{Key.TEXT: text}))
             return
         self.semantic_pub.publish(Float32MultiArray(
             layout=_LAYOUT, data=[result.verb, result.noun]))
         self.status_pub.publish(make_status(
-            self.get_name(), True, result.message, text=text,
-            verb=f'{result.verb:.1f}', noun=f'{result.noun:.1f}',
-            verb_word=result.verb_word, noun_word=result.noun_word))
+            self.get_name(), True, result.message, **{
+                Key.TEXT: text, Key.VERB: f'{result.verb:.1f}', Key.NOUN: f'{result.noun:.1f}',
+                Key.VERB_WORD: result.verb_word, Key.NOUN_WORD: result.noun_word}))
 
 
 _LAYOUT = Float32MultiArray().layout

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
-from .mtrnn import MTRNN, MTRNNConfig, config_dict, group_bounds, log_softmax_groups, unroll
+from .mtrnn import MTRNN, MTRNNConfig, closed_loop, config_dict, group_bounds, log_softmax_groups, unroll
 
 KINDS = ('mtrnn', 'lstm', 'gru', 'ctrnn')
 
@@ -75,6 +75,14 @@ class GatedRNN(nn.Module):
         h = state[0] if self.config.kind == 'lstm' else state
         return state, self.log_softmax_groups(self.readout(h))
 
+    def stepper(self):
+        """One step, as ``MTRNN.stepper``: ``predict(state, x_io) -> (state, log y)``."""
+        return self.predict
+
+    def feedback_rates(self, r: float) -> float:
+        """The same feedback rate for every IO unit."""
+        return r
+
     def context(self, state) -> torch.Tensor:
         """The hidden activity (what the MTRNN's context layers are), for analysis."""
         return torch.cat(state, -1) if self.config.kind == 'lstm' else state
@@ -83,23 +91,10 @@ class GatedRNN(nn.Module):
                 sequence_ids: torch.Tensor | None = None, return_states: bool = False,
                 entropy: torch.Tensor | None = None, fused: bool = True):
         r = self.config.feedback_rate if feedback_rate is None else feedback_rate
+        return unroll(self, self.initial_state(targets.shape[0]), targets, r, return_states, entropy)
 
-        def predict(state, x_io):
-            state, log_y = self.predict(state, x_io)
-            return state, log_y, self.context(state)
-        return unroll(predict, self.initial_state(targets.shape[0]), targets, r, return_states, entropy)
-
-    @torch.no_grad()
     def generate(self, first: torch.Tensor, steps: int, return_states: bool = False):
-        state, x_io = self.initial_state(first.shape[0]), first
-        out, contexts = [first], []
-        for _ in range(steps - 1):
-            state, log_y = self.predict(state, x_io)
-            x_io = log_y.exp()
-            out.append(x_io)
-            contexts.append(self.context(state))
-        seq = torch.stack(out, dim=1)
-        return (seq, torch.stack(contexts, dim=1)) if return_states else seq
+        return closed_loop(self, first, steps, return_states)
 
 
 def ctrnn_config(reference: MTRNNConfig) -> MTRNNConfig:

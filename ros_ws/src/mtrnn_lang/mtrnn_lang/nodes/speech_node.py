@@ -15,13 +15,14 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from icub_sim_bridge.node_main import spin
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from . import dictionary, speech
-from .status import TOPIC as STATUS_TOPIC
-from .status import make_status
+from icub_sim_bridge.names import Key, Topic
+from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.status import make_status
+
+from ..language import dictionary, speech
 
 CAPTURE = 'sox -q -d -t raw -r 16000 -c 1 -b 16 -e signed-integer -'
 
@@ -46,8 +47,8 @@ class SpeechNode(Node):
         if not 0.0 <= threshold <= 1.0:
             raise ValueError(f'confidence_threshold {threshold} must lie in [0, 1]')
         self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold)
-        self.command_pub = self.create_publisher(String, '/command', 10)
-        self.status_pub = self.create_publisher(DiagnosticStatus, STATUS_TOPIC, 10)
+        self.command_pub = self.create_publisher(String, Topic.COMMAND, 10)
+        self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
         self.create_subscription(String, '~/wav', lambda msg: self.recognise_file(msg.data), 10)
         self._lock = threading.Lock()
         wav = self.declare_parameter('wav_file', '').value
@@ -70,9 +71,9 @@ class SpeechNode(Node):
             audio = speech.load_wav(path)
         except speech.AudioError as exc:
             self.get_logger().error(str(exc))
-            self._reject(f'cannot read audio: {exc}', file=path)
+            self._reject(f'cannot read audio: {exc}', **{Key.FILE: path})
             return
-        self.publish_result(self.recognise(audio), file=path)
+        self.publish_result(self.recognise(audio), **{Key.FILE: path})
 
     def recognise(self, audio: np.ndarray) -> speech.Recognition:
         with self._lock:  # one decoder, used from the executor and the microphone thread
@@ -80,11 +81,12 @@ class SpeechNode(Node):
 
     def publish_result(self, result: speech.Recognition, **where) -> None:
         if result.accepted:
-            self.get_logger().info(f'{result.reason}; publishing on /command')
+            self.get_logger().info(f'{result.reason}; publishing on {Topic.COMMAND}')
             self.command_pub.publish(String(data=result.text))
         else:
             self.get_logger().warning(f'no command: {result.reason}')
-            self._reject(result.reason, heard=result.heard, confidence=f'{result.confidence:.2f}', **where)
+            self._reject(result.reason, **{Key.HEARD: result.heard, Key.CONFIDENCE: f'{result.confidence:.2f}'},
+                         **where)
 
     def _reject(self, message: str, **values) -> None:
         self.status_pub.publish(make_status(self.get_name(), False, message, **values))
@@ -106,7 +108,7 @@ class SpeechNode(Node):
     def _listen(self) -> None:
         stream = self._capture.stdout
         for utterance in speech.utterances(_until_empty(stream)):
-            self.publish_result(self.recognise(utterance), source='microphone')
+            self.publish_result(self.recognise(utterance), **{Key.SOURCE: 'microphone'})
         self.get_logger().info('microphone: capture ended')
 
     def destroy_node(self):

@@ -8,7 +8,9 @@ serialised (CDR), from rclpy's ``serialize_message``, so the recorder node and
 the in-process recording of `mtrnn-lang record` write the same bytes. rclpy
 messages are converted to rosbags' own message classes and serialised by
 rosbags: rclpy's ``serialize_message`` leaves trailing alignment bytes that
-strict CDR readers (rosbags among them) reject.
+strict CDR readers (rosbags among them) reject. Code without ROS builds
+rosbags messages with ``message`` (ROS's defaults for the fields it leaves out).
+No rclpy here: ``to_rosbags`` reads an rclpy message through its own methods.
 """
 from __future__ import annotations
 
@@ -59,9 +61,10 @@ class BagWriter:
         self._writer.write(conn, int(stamp_ns), data)
 
     def write_msg(self, topic: str, msg, stamp_ns: int) -> None:
-        """Append an rclpy message object."""
-        msgtype = rclpy_typename(msg)
-        self.write(topic, msgtype, stamp_ns, typestore().serialize_cdr(to_rosbags(msg), msgtype))
+        """Append a message object: a rosbags one (``message``) or an rclpy one."""
+        if not hasattr(msg, '__msgtype__'):
+            msg = to_rosbags(msg)
+        self.write(topic, msg.__msgtype__, stamp_ns, typestore().serialize_cdr(msg, msg.__msgtype__))
 
     def close(self) -> Path:
         self._writer.close()
@@ -87,6 +90,50 @@ class BagWriter:
 _DTYPES = {'double': 'float64', 'float': 'float32', 'int8': 'int8', 'uint8': 'uint8', 'int16': 'int16',
            'uint16': 'uint16', 'int32': 'int32', 'uint32': 'uint32', 'int64': 'int64', 'uint64': 'uint64',
            'octet': 'uint8', 'boolean': 'bool', 'char': 'uint8'}
+
+
+#: rosbags' numeric base types, stored as numpy arrays in array and sequence fields.
+_NUMERIC = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16', 'int32', 'uint32',
+            'int64', 'uint64'}
+_NUMPY = {'byte': 'uint8', 'char': 'uint8'}
+
+
+def message(msgtype: str, **fields):
+    """A rosbags message of ROS type ``msgtype`` (e.g. 'std_msgs/msg/String') without rclpy.
+
+    Fields left out take ROS's defaults (0, '', empty sequences, nested defaults), as an
+    rclpy message's constructor gives them; numbers in array fields become numpy arrays.
+    """
+    import numpy as np
+    from rosbags.interfaces import Nodetype
+    ts = typestore()
+    if msgtype not in ts.fielddefs:
+        raise KeyError(f'{msgtype}: not a ROS 2 Jazzy message type')
+    values = {}
+    for name, (kind, detail) in ts.fielddefs[msgtype][1]:
+        if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+            (sub_kind, sub), length = detail
+            numeric = sub_kind == Nodetype.BASE and sub[0] in _NUMERIC
+            if name in fields:
+                value = fields.pop(name)
+                values[name] = np.asarray(value, dtype=_NUMPY.get(sub[0], sub[0])) if numeric else list(value)
+            elif numeric:
+                values[name] = np.zeros(length if kind == Nodetype.ARRAY else 0, dtype=_NUMPY.get(sub[0], sub[0]))
+            else:
+                values[name] = [_default(sub_kind, sub) for _ in range(length if kind == Nodetype.ARRAY else 0)]
+        else:
+            values[name] = fields.pop(name) if name in fields else _default(kind, detail)
+    if fields:
+        raise TypeError(f'{msgtype} has no field {sorted(fields)[0]!r}')
+    return ts.types[msgtype](**values)
+
+
+def _default(kind, detail):
+    from rosbags.interfaces import Nodetype
+    if kind == Nodetype.NAME:
+        return message(detail)
+    base = detail[0]
+    return '' if base == 'string' else False if base == 'bool' else 0.0 if base.startswith('float') else 0
 
 
 def rclpy_typename(msg) -> str:

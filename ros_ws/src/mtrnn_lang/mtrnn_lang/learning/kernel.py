@@ -110,7 +110,7 @@ def disabled():
             del _state['module']      # not loaded before: get() loads it as it would have
 
 
-if __name__ == '__main__':   # `python -m mtrnn_lang.kernel`: build it now (make setup does)
+if __name__ == '__main__':   # `python -m mtrnn_lang.learning.kernel`: build it now (make setup does)
     start = time.perf_counter()
     module = get()
     if module is None:

@@ -1,9 +1,9 @@
-"""The paper's experiments (DESIGN.md section 6) as independent training jobs, and the numbers to compare.
+"""The paper's experiments (docs/paper-numbers.md) as independent training jobs, and the numbers to compare.
 
 No rclpy and no Ray here: ``jobs(plan)`` lists every training the report
-needs, ``run_job`` trains and evaluates one of them into ``DIR/runs/NAME``
-(resuming a half-trained one; a finished one has ``result.json`` and is not
-redone), and ``paper_report`` turns the results into tables and figures. The
+needs, ``run_job`` trains and evaluates one of them into ``DIR/runs/NAME`` with the
+training recipe (resuming a half-trained one; a finished one has ``result.json``
+and is not redone), and ``report`` turns the results into tables and figures. The
 ``mtrnn-lang paper`` command hands the jobs to Ray.
 
 The experiments:
@@ -18,7 +18,7 @@ The experiments:
   (set to 0 before SOM coding), on the 3x3 set (tests 1, 2) and the 9x9 set
   (tests 1, 2, 3); motor training and generalisation error; the 3x3 weight
   distances to the unmodified network;
-- figures and claims from the networks above (see ``paper_report``).
+- figures and claims from the networks above (see ``report``).
 """
 from __future__ import annotations
 
@@ -30,6 +30,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from icub_sim_bridge.names import sequence_index
 
 # -- the paper's numbers -------------------------------------------------------------------------
 #: Table "Training Error with Different Parameter Settings": (tau_s, tau_f, N_Cs, N_Cf) -> 3 trials, average.
@@ -55,8 +57,8 @@ PAPER_REMOVAL = {
 }
 #: Table "Euclidean Distances between Partial Input Matrices and Normal Training Matrix" (3x3).
 PAPER_WEIGHT_DISTANCE = {'verb': 8.9100, 'noun': 0.9450, 'location': 0.6736}
-#: The paper's test sequences shown as trajectory figures (index = verb*54 + noun*6 + location).
-FIGURE_SEQUENCES = (61, 231, 484)
+#: The paper's test sequences shown as trajectory figures (names.sequence_index).
+FIGURE_SEQUENCES = (sequence_index(1, 1, 1), sequence_index(4, 2, 3), sequence_index(8, 8, 4))   # 61, 231, 484
 
 DEFAULT_SETTING = (70.0, 5.0, 50, 120)     # the MTRNN of every experiment but the sweep
 REMOVALS = ('verb', 'noun', 'location')
@@ -160,7 +162,7 @@ def remove_input(ds, what: str):
 
 
 def _rms(model, codec, part, dims=None) -> dict:
-    from .training import closed_loop_rms
+    from ..learning.rollout import closed_loop_rms
     kw = {} if dims is None else {'dims': dims}
     rms = closed_loop_rms(model, codec, part.steps.astype(np.float64), **kw)
     return {'all': float(rms.mean()), 'ranges': [float(rms[i:i + 20].mean()) for i in range(0, len(rms), 20)]}
@@ -168,14 +170,12 @@ def _rms(model, codec, part, dims=None) -> dict:
 
 def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
     """Train (or resume) and evaluate one job; returns and writes DIR/runs/NAME/result.json."""
-    import torch
-    from som_codec.codec import Codec
     from som_codec.layout import MODALITIES
 
-    from . import holdout
-    from .baselines import build, parameter_count
-    from .mtrnn import MTRNNConfig
-    from .training import CHECKPOINT, TrainConfig, train
+    from ..demos import holdout
+    from ..learning.baselines import parameter_count
+    from ..learning.checkpoint import CHECKPOINT
+    from ..learning.recipe import fit, prepare
 
     out = Path(root) / 'runs' / job.name
     if (out / RESULT).exists():
@@ -185,21 +185,12 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
     ds = remove_input(datasets[job.dataset], job.removal)
     pairs = holdout.held_out(job.holdout, ds.dictionary)
     tr, te = ds.split(pairs)
-    codec_path = out / 'codec.npz'
-    if codec_path.exists():
-        codec = Codec.load(codec_path)
-    else:
-        codec = Codec.fit(tr.steps, plan.codec_config(), log=None)
-        codec.save(codec_path)
     tau_s, tau_f, n_s, n_f = plan.scaled(job.setting)
-    ref = MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), tau_slow=tau_s, tau_fast=tau_f,
-                      n_slow=n_s, n_fast=n_f, seed=job.trial)
-    model = build(job.model, ref)
-    tcfg = TrainConfig(**{**plan.train, 'epochs': plan.epochs, 'seed': job.trial})
-    targets = torch.from_numpy(codec.encode(tr.steps).astype(np.float32))
-    history = train(model, targets, out, tcfg, codec.arrays(), resume=True, progress=False, log=lambda _m: None,
-                    meta={'job': asdict(job)})
-    model.eval()
+    run = prepare(out, tr.steps, network=dict(tau_slow=tau_s, tau_fast=tau_f, n_slow=n_s, n_fast=n_f, seed=job.trial),
+                  training={**plan.train, 'epochs': plan.epochs, 'seed': job.trial}, kind=job.model,
+                  codec_config=plan.codec_config(), log=None)
+    history = fit(run, out, meta={'job': asdict(job)}, resume=True, progress=False, log=None)
+    model, codec = run.model.eval(), run.codec
     result = {'job': asdict(job), 'epochs': history[-1]['epoch'] if history else 0,
               'loss': history[-1]['loss'] if history else float('nan'),
               'loss_per_step': (history[-1]['loss'] / (tr.steps.shape[1] - 1)) if history else float('nan'),
@@ -210,7 +201,7 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
         if len(part):
             result[name] = {**_rms(model, codec, part), 'motor': _rms(model, codec, part, motor)}
     if job.physics and len(te):
-        from .physics import success_rates
+        from ..control.physics import success_rates
         outcomes = success_rates(out / CHECKPOINT, sorted(pairs), ds.dictionary, locations=plan.locations,
                                  progress=False)
         result['physics'] = [o.__dict__ for o in outcomes]
@@ -230,9 +221,8 @@ def write_json(path: Path, data) -> None:
 # -- analysis of trained networks ----------------------------------------------------------------
 def context_trajectories(model, codec, ds) -> tuple[np.ndarray, np.ndarray]:
     """Closed-loop Cf and Cs activities (N, T-1, units) of an MTRNN for every sequence of ``ds``."""
-    import torch
-    first = torch.from_numpy(codec.encode(ds.steps[:, 0].astype(np.float64)).astype(np.float32))
-    _, ctx = model.generate(first, ds.steps.shape[1], return_states=True)
+    from ..learning.rollout import encode_first
+    _, ctx = model.generate(encode_first(codec, ds.steps[:, 0]), ds.steps.shape[1], return_states=True)
     ctx = ctx.numpy().astype(np.float64)
     nf = model.config.n_fast
     return ctx[..., :nf], ctx[..., nf:]

@@ -1,4 +1,4 @@
-"""Benchmark figures of the mtrnn_lang package."""
+"""Benchmark figures of recording, the SOMs and the MTRNN (no ROS)."""
 from __future__ import annotations
 
 import os
@@ -6,56 +6,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from .bench import Figure
-
-
-def parser_figures(n_commands: int = 500, window: int = 8) -> list[Figure]:
-    """parser.commands_per_second: commands parsed and answered over real DDS.
-
-    The parser runs in its own process on a private ROS domain; this process keeps
-    ``window`` commands in flight and counts /command_status replies.
-    """
-    import rclpy
-    from diagnostic_msgs.msg import DiagnosticStatus
-    from rclpy.context import Context
-    from std_msgs.msg import String
-
-    from .launch import DEFAULT_PARAMS, start_node
-    from .ros import localhost_only, private_domain_id, spin_until
-    from .status import TOPIC
-
-    domain = private_domain_id()
-    env = localhost_only(dict(os.environ, ROS_DOMAIN_ID=str(domain)))
-    with tempfile.TemporaryDirectory() as logs:
-        proc = start_node('command_parser', DEFAULT_PARAMS, env=env, log_dir=Path(logs))
-        context = Context()
-        rclpy.init(context=context, domain_id=domain)
-        node = rclpy.create_node('bench_parser_client', context=context)
-        try:
-            replies = []
-            pub = node.create_publisher(String, '/command', 100)
-            sub = node.create_subscription(DiagnosticStatus, TOPIC, replies.append, 100)
-            if not spin_until(node, lambda: pub.get_subscription_count() and sub.get_publisher_count(),
-                               60.0):
-                raise RuntimeError('command_parser did not come up for the benchmark')
-            commands = ['lift the ball', 'please push the red car', 'slide left the tractor', 'fly kite']
-            sent = 0
-            start = time.perf_counter()
-            while len(replies) < n_commands:
-                while sent < n_commands and sent - len(replies) < window:
-                    pub.publish(String(data=commands[sent % len(commands)]))
-                    sent += 1
-                if not spin_until(node, lambda s=len(replies): len(replies) > s, 10.0):
-                    raise RuntimeError(f'parser stopped answering after {len(replies)} commands')
-            elapsed = time.perf_counter() - start
-        finally:
-            node.destroy_node()
-            rclpy.try_shutdown(context=context)
-            proc.proc.terminate()
-            proc.proc.wait(10)
-    return [Figure('parser.commands_per_second', n_commands / elapsed, 'commands/s', '>= 100',
-                   f'{n_commands} commands, {window} in flight, parser in its own process')]
-
+from . import Figure
 
 
 def record_figures(n_demos: int = 18, workers: int = 2) -> list[Figure]:
@@ -82,11 +33,10 @@ def record_figures(n_demos: int = 18, workers: int = 2) -> list[Figure]:
 def bench_dataset() -> Path:
     """The full 486-demonstration set for benchmarks: $MTRNN_LANG_DATA, data/demos, or recorded once into
     ~/.cache/mtrnn_lang/demos (about 3 minutes on 2 cores; resumed if interrupted)."""
-    import os
     import subprocess
     import sys
 
-    from .recording import finished
+    from ..demos.recording import finished
     for candidate in (os.environ.get('MTRNN_LANG_DATA'), 'data/demos'):
         if candidate and len(finished(Path(candidate))) >= 486:
             return Path(candidate)
@@ -100,11 +50,12 @@ def bench_dataset() -> Path:
 def som_figures() -> list[Figure]:
     """som.train_seconds, som.motor_decode_rms (held-out demonstrations, set 1), som.step_ms."""
     import numpy as np
+
     from som_codec.codec import Codec
     from som_codec.layout import MODALITIES
 
-    from .dataset import load
-    from .holdout import held_out
+    from ..demos.dataset import load
+    from ..demos.holdout import held_out
 
     ds = load(bench_dataset(), quiet=True)
     start = time.perf_counter()
@@ -139,9 +90,9 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
     import numpy as np
     import torch
 
-    from . import kernel
-    from .mtrnn import MTRNN, MTRNNConfig, target_entropy
-    from .training import TrainConfig, make_optimizer, step_major, train_epoch
+    from ..learning import kernel
+    from ..learning.mtrnn import MTRNN, MTRNNConfig, target_entropy
+    from ..learning.training import TrainConfig, make_optimizer, step_major, train_epoch
 
     cfg = MTRNNConfig()
     model = MTRNN(cfg)
@@ -176,10 +127,11 @@ def mtrnn_figures(sequences: int = 486, steps: int = 100, repeats: int = 3) -> l
             python_pass = min(_timed(lambda: train_epoch(model, opt, targets, tcfg, 0, entropy)) for _ in range(2))
     # Controller: one network step and a motor decode, as the node does every 50 ms.
     from som_codec.codec import Codec
-    from .controller import MTRNNController
+
+    from ..control.controller import MTRNNController
     with tempfile.TemporaryDirectory() as tmp:
         codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 50, 43)), log=None)
-        from .training import save_checkpoint
+        from ..learning.checkpoint import save_checkpoint
         path = Path(tmp) / 'checkpoint.pt'
         save_checkpoint(path, model, opt, 0, [], codec.arrays(), tcfg, {})
         ctrl = MTRNNController(path)

@@ -7,7 +7,7 @@ import subprocess
 
 import numpy as np
 
-from .bench import Figure
+from . import Figure
 
 # Two speaking rates of espeak-ng's US English voice (words per minute).
 VOICES = (('en-us', 160), ('en-us', 200))
@@ -32,7 +32,7 @@ def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray
 
 def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
     """Non-speech 16 kHz clips: silence, noises, tones, babble and reversed speech."""
-    from .speech import RATE, to_model_audio
+    from ..language.speech import RATE, to_model_audio
     rng = np.random.default_rng(seed)
     t = np.arange(int(seconds * RATE)) / RATE
     white = rng.normal(0, 1, len(t))
@@ -54,9 +54,9 @@ def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
 
 def speech_figures() -> list[Figure]:
     """speech.command_accuracy and speech.false_commands."""
-    from . import dictionary
-    from .command_parser import CommandParser
-    from .speech import Recognizer, to_model_audio
+    from ..language import dictionary
+    from ..language.command_parser import CommandParser
+    from ..language.speech import Recognizer, to_model_audio
 
     d = dictionary.load('9x9')
     parser = CommandParser(d)

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import yaml
 
-from .ros import localhost_only
+from icub_sim_bridge.node_main import localhost_only
 
-DEFAULT_PARAMS = Path(__file__).parent / 'config' / 'graph.yaml'
+DEFAULT_PARAMS = Path(__file__).resolve().parent.parent / 'config' / 'graph.yaml'
 
 
 def node_modules() -> dict[str, str]:

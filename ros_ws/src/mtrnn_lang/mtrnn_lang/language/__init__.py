@@ -1,0 +1,1 @@
+"""Language: the verb/noun dictionary, the command parser and offline speech recognition. No ROS."""

@@ -1,0 +1,2 @@
+"""Learning: the MTRNN and the baselines, its training pass (BPTT, fused kernel), checkpoints, the
+training recipe and loop, and closed-loop rollouts. No ROS."""

@@ -1,0 +1,76 @@
+"""Checkpoints: what generation needs (config, weights, SOM codec) and what resuming needs besides.
+
+A checkpoint holds the network's config, the SOM codec, the weights, the
+optimiser state, the epoch, the history (loss and training seconds per epoch),
+the training config and free-form ``meta``. It is written atomically
+(temporary file, then rename). Loading one for generation needs this module
+and the model files only, never the training loop; ``ship_checkpoint`` drops the
+optimiser state (the demo's shipped file).
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+CHECKPOINT = 'checkpoint.pt'
+
+
+def save_checkpoint(path: Path, model, optimizer, epoch: int, history: list, codec_arrays: dict,
+                    train_cfg, meta: dict) -> None:
+    state = {'config': model.config.as_dict(), 'model': model.state_dict(), 'optimizer': optimizer.state_dict(),
+             'epoch': epoch, 'history': history, 'train_config': train_cfg.__dict__,
+             'codec': {k: torch.from_numpy(np.asarray(v)) for k, v in codec_arrays.items()}, 'meta': meta}
+    _atomic_save(state, Path(path))
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """The checkpoint's dict, plus 'model_obj' (the network, an MTRNN or a baseline) and 'codec_arrays'."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f'{path}: no checkpoint; train one with `mtrnn-lang train`')
+    state = torch.load(path, map_location='cpu', weights_only=True)
+    from .baselines import from_config
+    model = from_config(state['config'])   # an MTRNN, or a baseline network
+    model.load_state_dict(state['model'])
+    state['model_obj'] = model
+    state['codec_arrays'] = {k: v.numpy() for k, v in state['codec'].items()}
+    return state
+
+
+def load_network(path: str | Path):
+    """(network in eval mode, its SOM codec, the checkpoint's dict): what generation needs."""
+    state = load_checkpoint(path)
+    return state['model_obj'].eval(), codec_from_arrays(state['codec_arrays']), state
+
+
+def ship_checkpoint(src: Path, dst: Path) -> Path:
+    """A copy of a checkpoint without the optimiser state: enough to generate, a third of the size."""
+    state = torch.load(src, map_location='cpu', weights_only=True)
+    state['optimizer'] = {}
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    _atomic_save(state, dst, mode=0o644)   # a package file: readable by everyone
+    return dst
+
+
+def codec_from_arrays(arrays: dict):
+    """The SOM codec stored in a checkpoint."""
+    from som_codec.codec import MODALITIES, Codec
+    from som_codec.som import SOM
+    return Codec({m: SOM.from_arrays(arrays, f'{m}/', where='checkpoint') for m in MODALITIES})
+
+
+def _atomic_save(state: dict, path: Path, mode: int | None = None) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
+    os.close(fd)
+    try:
+        torch.save(state, tmp)
+        if mode is not None:
+            os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,89 @@
+"""A graph client: what CLI verbs, benchmarks and tests use to talk to a running graph (rclpy).
+
+``spin_until`` waits on a node with a deadline instead of sleeping; ``CommandClient``
+publishes commands on /command and reads the parser's answer on /command_status.
+"""
+from __future__ import annotations
+
+import os
+import random
+import time
+from typing import Callable
+
+from icub_sim_bridge.names import Key, Topic
+from icub_sim_bridge.node_main import localhost_only  # noqa: F401 - one place, re-exported
+
+
+def private_domain_id() -> int:
+    """A ROS_DOMAIN_ID for a test or benchmark graph that should not cross others.
+
+    Chosen at random in 10..100 (the range every DDS port mapping allows).
+    """
+    return random.SystemRandom().randint(10, 100)
+
+
+def spin_until(node, predicate: Callable[[], bool], timeout: float, step: float = 0.05) -> bool:
+    """Spin ``node`` (in whatever context it lives) until ``predicate()`` holds or ``timeout`` passes."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    deadline = time.monotonic() + timeout
+    try:
+        while not predicate():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            executor.spin_once(timeout_sec=min(step, remaining))
+        return True
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+
+
+class CommandClient:
+    """Publishes commands on /command and prints the parser's /command_status answer to each."""
+
+    def __init__(self, node):
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from std_msgs.msg import String
+
+        self.node = node
+        self.replies: list[DiagnosticStatus] = []
+        self.pub = node.create_publisher(String, Topic.COMMAND, 10)
+        self.sub = node.create_subscription(DiagnosticStatus, Topic.COMMAND_STATUS, self.replies.append, 10)
+
+    def wait_for_parser(self, timeout: float) -> bool:
+        return spin_until(self.node, lambda: self.pub.get_subscription_count() > 0
+                          and self.sub.get_publisher_count() > 0, timeout)
+
+    def ask(self, text: str, timeout: float) -> int:
+        """0 accepted, 1 rejected, 2 no answer; prints the answer."""
+        from diagnostic_msgs.msg import DiagnosticStatus
+        from std_msgs.msg import String
+
+        from icub_sim_bridge.status import status_values
+
+        deadline = time.monotonic() + timeout
+        if not self.wait_for_parser(timeout):
+            print(f'no command parser answered within {timeout:g} s '
+                  f'(is `mtrnn-lang bringup` running with ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}?)')
+            return 2
+        self.pub.publish(String(data=text))
+        escaped = text.encode('unicode_escape').decode('ascii')
+
+        def reply():
+            return next((r for r in self.replies if status_values(r).get(Key.TEXT) == escaped), None)
+
+        if not spin_until(self.node, lambda: reply() is not None, max(deadline - time.monotonic(), 1.0)):
+            print(f'the parser did not answer {text!r} within {timeout:g} s')
+            return 2
+        answer = reply()
+        self.replies.remove(answer)
+        values = status_values(answer)
+        if answer.level == DiagnosticStatus.OK:
+            print(f'accepted {text!r}: verb {values[Key.VERB]} ({values[Key.VERB_WORD]}), '
+                  f'noun {values[Key.NOUN]} ({values[Key.NOUN_WORD]})')
+            return 0
+        print(f'rejected {text!r}: {answer.message}')
+        return 1
