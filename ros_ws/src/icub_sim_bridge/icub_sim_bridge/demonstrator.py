@@ -29,24 +29,16 @@ FIST_REACH = 0.05  # palm centre to the knuckles of a loose fist, m
 FIXATION_TICKS = 60    # at most, before the demonstration starts
 TRACKER_EVERY = 2      # ticks per tracker update (10 Hz)
 
-#: Hand postures (motor values, radians) by name; the side prefix is added.
-HAND = {
-    'open': {'hand_finger': 0.3, 'thumb_oppose': 0.3, 'thumb_proximal': 0.0, 'thumb_distal': 0.0,
-             'index_proximal': 0.0, 'index_distal': 0.0, 'middle_proximal': 0.0, 'middle_distal': 0.0,
-             'pinky': 0.0},
-    'flat': {'hand_finger': 0.9, 'thumb_oppose': 0.1, 'thumb_proximal': 0.3, 'thumb_distal': 0.3,
-             'index_proximal': 0.0, 'index_distal': 0.0, 'middle_proximal': 0.0, 'middle_distal': 0.0,
-             'pinky': 0.0},
-    'point': {'hand_finger': 0.6, 'thumb_oppose': 0.6, 'thumb_proximal': 0.9, 'thumb_distal': 1.2,
-              'index_proximal': 0.0, 'index_distal': 0.0, 'middle_proximal': 1.5, 'middle_distal': 2.6,
-              'pinky': 4.2},
-    'hook': {'hand_finger': 0.8, 'thumb_oppose': 0.2, 'thumb_proximal': 0.4, 'thumb_distal': 0.4,
-             'index_proximal': 1.1, 'index_distal': 1.8, 'middle_proximal': 1.1, 'middle_distal': 1.8,
-             'pinky': 3.3},
-    'preshape': {'hand_finger': 0.5, 'thumb_oppose': 1.3, 'thumb_proximal': 0.1, 'thumb_distal': 0.2,
-                 'index_proximal': 0.1, 'index_distal': 0.2, 'middle_proximal': 0.1, 'middle_distal': 0.2,
-                 'pinky': 0.3},
-}
+#: The hand's motors (without the side prefix) and its postures: motor values in radians, by name.
+HAND_MOTORS = ('hand_finger', 'thumb_oppose', 'thumb_proximal', 'thumb_distal', 'index_proximal', 'index_distal',
+               'middle_proximal', 'middle_distal', 'pinky')
+HAND = {name: dict(zip(HAND_MOTORS, values)) for name, values in {
+    'open':     (0.3, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    'flat':     (0.9, 0.1, 0.3, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0),
+    'point':    (0.6, 0.6, 0.9, 1.2, 0.0, 0.0, 1.5, 2.6, 4.2),
+    'hook':     (0.8, 0.2, 0.4, 0.4, 1.1, 1.8, 1.1, 1.8, 3.3),
+    'preshape': (0.5, 1.3, 0.1, 0.2, 0.1, 0.2, 0.1, 0.2, 0.3),
+}.items()}
 
 
 def grip(width: float) -> dict[str, float]:

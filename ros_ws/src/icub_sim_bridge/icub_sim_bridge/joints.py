@@ -1,7 +1,7 @@
 """The iCub's motor joints by their real names (iCub documentation), in the project's order.
 
 These are the names the real robot's ROS 2 wrapper publishes, in radians; the
-simulator maps them onto its URDF joints. DESIGN.md section 4 fixes the order.
+simulator maps them onto its URDF joints. docs/interfaces.md gives the order.
 """
 
 HEAD = ('neck_pitch', 'neck_roll', 'neck_yaw', 'eyes_tilt', 'eyes_version', 'eyes_vergence')

@@ -1,4 +1,4 @@
-"""The nine toys of the dictionary, the table and the six locations (DESIGN.md section 4).
+"""The nine toys of the dictionary, the table and the six locations (docs/interfaces.md).
 
 Each object is built from primitive shapes at a toy size an iCub hand can grasp
 (widths 3-6 cm), and has its own saturated colour, 30 degrees or more of hue

@@ -1,4 +1,4 @@
-"""The 43-number time step (DESIGN.md section 4): the one place that knows it.
+"""The 43-number time step (docs/interfaces.md): the one place that knows it.
 
 [verb, noun] + 6 head joints (object location) + 3 torso + 16 left arm + 16 right arm.
 Each modality is the input of one SOM: language (2), vision (6), motor (35).

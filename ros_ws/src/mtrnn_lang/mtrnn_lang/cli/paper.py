@@ -1,6 +1,6 @@
 """Rerun the paper's experiments and write DIR/README.md with every table beside the paper's numbers.
 
-The experiments of docs/paper-numbers.md: the 12-setting x 3-trial parameter
+The experiments of docs/experiments.md: the 12-setting x 3-trial parameter
 sweep; generalisation on held-out sets 1-3 (RMS per 20 steps, and every
 held-out combination at every location performed in physics); LSTM, GRU and
 single-timescale CTRNN baselines of the MTRNN's size; input removal (verb,

@@ -1,4 +1,4 @@
-"""The paper's experiments (docs/paper-numbers.md) as independent training jobs, and the numbers to compare.
+"""The paper's experiments (docs/experiments.md) as independent training jobs, and the numbers to compare.
 
 No rclpy and no Ray here: ``jobs(plan)`` lists every training the report
 needs, ``run_job`` trains and evaluates one of them into ``DIR/runs/NAME`` with the

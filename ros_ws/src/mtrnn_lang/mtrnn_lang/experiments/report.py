@@ -19,6 +19,11 @@ def _f(x, digits=4) -> str:
     return '–' if x is None else f'{x:.{digits}f}'
 
 
+def _section(title: str, text: str) -> list[str]:
+    """A report section's heading and its opening paragraph."""
+    return [f'## {title}', '', text, '']
+
+
 def _table(header, rows) -> list[str]:
     lines = ['| ' + ' | '.join(header) + ' |', '|' + '---|' * len(header)]
     lines += ['| ' + ' | '.join(str(c) for c in row) + ' |' for row in rows]
@@ -59,10 +64,10 @@ def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, dataset
 
 
 def _sweep(plan, jobs, by) -> list[str]:
-    md = ['## Experiment 1: parameter settings (every combination trained)', '',
-          'Training error per setting (tau_s, tau_f, N_Cs, N_Cf) and trial. Ours: the closed-loop RMS over the '
-          'trained sequences (the paper does not define its training error; its values are printed beside), and '
-          'the final KL loss per step.', '']
+    md = _section('Experiment 1: parameter settings (every combination trained)',
+                  'Training error per setting (tau_s, tau_f, N_Cs, N_Cf) and trial. Ours: the closed-loop RMS over '
+                  'the trained sequences (the paper does not define its training error; its values are printed '
+                  'beside), and the final KL loss per step.')
     rows = []
     for s in plan.settings:
         res = [by.get(f'sweep_{setting_name(s)}_t{t}') for t in range(plan.trials)]
@@ -77,10 +82,10 @@ def _sweep(plan, jobs, by) -> list[str]:
 
 
 def _generalisation(plan, by) -> list[str]:
-    md = ['## Experiment 2: generalisation to held-out combinations', '',
-          'Closed-loop RMS (41 joints, normalised) from the first step only, on the held-out combinations '
-          '(paper table "RMS Error of the Generalisation Tests"), for the MTRNN and the baselines of about its '
-          'parameter count.', '']
+    md = _section('Experiment 2: generalisation to held-out combinations',
+                  'Closed-loop RMS (41 joints, normalised) from the first step only, on the held-out combinations '
+                  '(paper table "RMS Error of the Generalisation Tests"), for the MTRNN and the baselines of about its '
+                  'parameter count.')
     rows = []
     for ho in plan.sets:
         total, ranges = PAPER_RMS[ho]
@@ -98,10 +103,10 @@ def _generalisation(plan, by) -> list[str]:
 
 
 def _physics_tables(plan, by) -> list[str]:
-    md = ['## Behaviour in physics', '',
-          f'Every held-out combination at locations {", ".join(map(str, plan.locations))}, performed by the '
-          'controller in the simulator (fixate, 99 generated targets, settle) and scored by the verb\'s success '
-          'criterion (`icub_sim_bridge.effects`). The paper shows this only in a video.', '']
+    md = _section('Behaviour in physics',
+                  f'Every held-out combination at locations {", ".join(map(str, plan.locations))}, performed by '
+                  'the controller in the simulator (fixate, 99 generated targets, settle) and scored by the verb\'s '
+                  'success criterion (`icub_sim_bridge.effects`). The paper shows this only in a video.')
     kinds = ('mtrnn', *paper.BASELINES)
     rows, every = [], {k: [] for k in kinds}
     for ho in plan.sets:
@@ -125,10 +130,10 @@ def _physics_tables(plan, by) -> list[str]:
 
 
 def _removal(plan, by) -> list[str]:
-    md = ['## Experiment 3: input removal', '',
-          'The verb, the noun or the object location (the six head joints) set to 0 in every step before SOM '
-          'coding. Motor output only: training error = closed-loop RMS on the trained combinations, '
-          'generalisation error = on the held-out ones. Paper values in brackets.', '']
+    md = _section('Experiment 3: input removal',
+                  'The verb, the noun or the object location (the six head joints) set to 0 in every step before SOM '
+                  'coding. Motor output only: training error = closed-loop RMS on the trained combinations, '
+                  'generalisation error = on the held-out ones. Paper values in brackets.')
     for dataset, base in (('3x3', 'mtrnn_3x3_{}'), ('9x9', 'mtrnn_9x9_{}')):
         tests = paper.TESTS[dataset] if not plan.quick else ('set1',)
         rows = []
@@ -157,9 +162,9 @@ def _load(root, name):
 
 
 def _weights(root, plan, by) -> list[str]:
-    md = ['## Weight distances to the unmodified network (3x3, test 1)', '',
-          'The paper\'s 2-norm between the weight matrix trained without an input and the one trained with '
-          'everything, same initial weights.', '']
+    md = _section('Weight distances to the unmodified network (3x3, test 1)',
+                  'The paper\'s 2-norm between the weight matrix trained without an input and the one trained with '
+                  'everything, same initial weights.')
     base, _ = _load(root, 'mtrnn_3x3_set1')
     rows = []
     for what in paper.REMOVALS:
