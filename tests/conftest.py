@@ -30,6 +30,20 @@ def ros_node(ros_env):
     rclpy.try_shutdown(context=context)
 
 
+def default_graph(path, nodes, **params):
+    """The packaged default graph with only ``nodes`` (and its `/**` entry), each node's parameters updated
+    from ``params[node]``, written to ``path``; returns ``path``."""
+    import yaml
+
+    from mtrnn_lang.nodes.launch import DEFAULT_PARAMS
+    doc = yaml.safe_load(DEFAULT_PARAMS.read_text())
+    doc = {k: v for k, v in doc.items() if '*' in k or k in nodes}
+    for node, values in params.items():
+        doc[node]['ros__parameters'].update(values)
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
 def mtrnn_lang(*args, env, timeout=60, **kw):
     """Run the console script as a user would; returns the CompletedProcess."""
     return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', *args], env=env, timeout=timeout,

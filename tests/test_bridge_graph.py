@@ -4,6 +4,7 @@ import time
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
+from conftest import default_graph
 from geometry_msgs.msg import PointStamped, PoseStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
@@ -33,7 +34,9 @@ def _trajectory(points, dt=0.05):
 
 def test_bridge_publishes_follows_targets_tracks_and_objects_move(ros_env, ros_node, tmp_path):
     assert 'icub_sim_bridge' in graph_nodes(DEFAULT_PARAMS)
-    with Graph(DEFAULT_PARAMS, env=ros_env, log_dir=tmp_path) as graph:
+    params = default_graph(tmp_path / 'graph.yaml', ('command_parser', 'icub_sim_bridge'),
+                           icub_sim_bridge={'location': 2})
+    with Graph(params, env=ros_env, log_dir=tmp_path) as graph:
         node = ros_node
         states, poses, fixated, targets = [], [], [], []
         node.create_subscription(JointState, '/joint_states', lambda m: states.append((time.monotonic(), m)), 50)

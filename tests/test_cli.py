@@ -32,13 +32,15 @@ def test_send_accepts_rejects_and_parser_stays_up(ros_env):
     proc = _bringup(ros_env)
     try:
         _wait_for_line(proc, 'graph up')
+        # The default graph acts: the shipped network lifts the ball, and the simulator's verdict comes back.
         ok = mtrnn_lang('send', 'lift the ball', env=ros_env)
         assert ok.returncode == 0, ok.stdout
         assert 'verb 0.8' in ok.stdout and 'noun 0.2' in ok.stdout and 'accepted' in ok.stdout
+        assert 'the controller: done' in ok.stdout and 'result: lift the ball: ' in ok.stdout, ok.stdout
         bad = mtrnn_lang('send', 'fly kite', env=ros_env)
         assert bad.returncode == 1
         assert 'rejected' in bad.stdout and "'fly'" in bad.stdout and "'kite'" in bad.stdout
-        again = mtrnn_lang('send', 'Push the car!', env=ros_env)
+        again = mtrnn_lang('send', 'Push the car!', '--no-wait', env=ros_env)
         assert again.returncode == 0 and 'verb 0.4' in again.stdout and 'noun 0.5' in again.stdout
     finally:
         proc.send_signal(signal.SIGINT)

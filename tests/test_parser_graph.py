@@ -1,20 +1,21 @@
 """The command parser in its own process, this test as a client over real DDS."""
 import pytest
+from conftest import default_graph
 from diagnostic_msgs.msg import DiagnosticStatus
 from std_msgs.msg import Float32MultiArray, String
 
-from icub_sim_bridge.status import TOPIC, status_values
+from icub_sim_bridge.status import status_values
 from mtrnn_lang.nodes.graph_client import spin_until
-from mtrnn_lang.nodes.launch import DEFAULT_PARAMS, Graph
+from mtrnn_lang.nodes.launch import Graph
 
 pytestmark = pytest.mark.graph
 
 
 def test_parser_answers_over_dds_and_survives_bad_input(ros_env, ros_node, tmp_path):
-    with Graph(DEFAULT_PARAMS, env=ros_env, log_dir=tmp_path) as graph:
+    with Graph(default_graph(tmp_path / 'graph.yaml', ('command_parser',)), env=ros_env, log_dir=tmp_path) as graph:
         statuses, semantic = [], []
         pub = ros_node.create_publisher(String, '/command', 10)
-        ros_node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 10)
+        ros_node.create_subscription(DiagnosticStatus, '/command_status', statuses.append, 10)
         sem_sub = ros_node.create_subscription(Float32MultiArray, '/semantic_command', semantic.append, 10)
         assert spin_until(ros_node, lambda: pub.get_subscription_count() and sem_sub.get_publisher_count(), 30)
 

@@ -9,7 +9,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from std_msgs.msg import String
 from test_speech import write_wav
 
-from icub_sim_bridge.status import TOPIC, status_values
+from icub_sim_bridge.status import status_values
 from mtrnn_lang.bench.speech import speak
 from mtrnn_lang.language import dictionary
 from mtrnn_lang.language.command_parser import CommandParser
@@ -47,7 +47,7 @@ speech:
 """)
     commands, statuses = [], []
     ros_node.create_subscription(String, '/command', commands.append, 10)
-    ros_node.create_subscription(DiagnosticStatus, TOPIC, statuses.append, 10)
+    ros_node.create_subscription(DiagnosticStatus, '/command_status', statuses.append, 10)
     with Graph(params, env=ros_env, log_dir=tmp_path / 'logs') as graph:
         def answered(verb, noun):
             return any(s.level == DiagnosticStatus.OK and status_values(s).get('verb') == verb

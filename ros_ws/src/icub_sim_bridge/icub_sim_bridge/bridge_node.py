@@ -1,11 +1,21 @@
 """icub_sim_bridge node: the simulated iCub on the ROS 2 graph.
 
 Publishes /joint_states (41 iCub motor joints, radians), /clock (simulation
-time), /objects/<name>/pose, /tracker/target and /tracker/fixated; optionally
-/camera/image_raw. Takes /joint_trajectory position targets by joint name.
-Follows the noun of the latest accepted command on /command_status with its
-object tracker. Services: ~/reset (scene from the object, location and seed
+time), /objects/<name>/pose, /tracker/target, /tracker/fixated and
+/tracker/object (latched: the object the eyes follow); optionally
+/camera/image_raw. Takes /joint_trajectory position targets by joint name, as
+joint_trajectory_controller does (``trajectory.py``): each point is reached by
+its header.stamp + time_from_start. Follows the noun of the latest accepted
+command on /command_status with its object tracker, unless an action is still
+being judged. Services: ~/reset (scene from the object, location and seed
 parameters), ~/pause (SetBool) and ~/step (one control tick while paused).
+
+It steps on a steady clock, ``real_time_factor`` simulated seconds per wall
+second, and publishes /clock: the other nodes run on that simulated time
+(``use_sim_time``). At ``real_time_factor`` 0 (as fast as possible) it waits,
+while a trajectory is being followed for an action, for each next point before
+it steps past it (at most ``lockstep_timeout`` wall seconds), so a controller
+that steps on /clock gives the same action at any speed.
 
 It also judges actions in physics: from an accepted command (the parser's OK
 status, with verb_word and noun_word) until a node reports the action done (an
@@ -16,17 +26,20 @@ with pictures of the motion and the end state when ``snapshot_dir`` is set.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import Point, PointStamped, Pose, PoseStamped, Quaternion
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
-from std_msgs.msg import Bool, Header
+from std_msgs.msg import Bool, Header, String
 from std_srvs.srv import SetBool, Trigger
 from trajectory_msgs.msg import JointTrajectory
 
@@ -34,11 +47,13 @@ from . import objects
 from .effects import VERBS, Trace, acting_side, judge, observe
 from .joints import INDEX, MOTOR_JOINTS
 from .names import ACTION_DONE, ACTION_FAILED, Key, Topic
-from .node_main import spin
+from .names import Node as Names
+from .node_main import declare, guarded, log, spin
 from .pictures import frame_strip, write_png
 from .simulator import ICubSim, SimConfig
-from .status import make_level_status, status_values
+from .status import make_level_status, make_status, status_values
 from .tracker import ObjectTracker
+from .trajectory import TrajectoryFollower, first_bad_position
 
 FRAME = 'world'
 VIEW = dict(yaw=120.0, pitch=-30.0, distance=1.05, target=(0.15, 0.0, 0.05))   # pictures of judged actions
@@ -55,59 +70,81 @@ class Action:
     started: float                     # simulation time
     frames: list = field(default_factory=list)
     settle: int | None = None          # ticks left before judging, once the action is done
+    moving: bool = False               # a trajectory arrived since the command
 
 
 class BridgeNode(Node):
     """Steps the simulation one control tick per timer callback and publishes what it sees."""
 
     def __init__(self):
-        super().__init__('icub_sim_bridge')
+        super().__init__(Names.BRIDGE)
         p = self._param
-        gui = p('gui', False, 'open the pybullet window')
-        self.rtf = p('real_time_factor', 1.0, 'simulated seconds per wall second; 0 = as fast as possible')
-        self.object = p('object', 'ball', f'object on the table: {", ".join(objects.NAMES)}')
-        self.location = p('location', 0, 'object location 0-5 (objects.LOCATIONS)')
-        self.seed = p('seed', 0, 'seed of the object placement jitter')
-        self.track = p('track', '', "object to track; '' = the noun of the latest accepted command")
-        tracker_hz = p('tracker_rate_hz', 10.0, 'object tracker updates per simulated second')
-        camera_hz = p('camera_rate_hz', 0.0, '/camera/image_raw images per simulated second; 0 = off')
-        visual = p('visual', 'box', "'box' (fast) or 'mesh' (the iCub's meshes)")
+        gui = p('gui', False, 'open the pybullet window', read_only=True)
+        self.rtf = p('real_time_factor', 1.0, 'simulated seconds per wall second; 0 = as fast as possible',
+                     read_only=True, low=0.0)
+        self.object = p('object', 'ball', f'object on the table at ~/reset: {", ".join(objects.NAMES)}')
+        self.location = p('location', 0, 'object location at ~/reset: 0-2 on the right, 3-5 on the left', low=0,
+                          high=len(objects.LOCATIONS) - 1)
+        self.seed = p('seed', 0, 'seed of the object placement jitter at ~/reset', low=0)
+        self.track = p('track', '', "object to track at ~/reset; '' = the noun of the latest accepted command")
+        tracker_hz = p('tracker_rate_hz', 10.0, 'object tracker updates per simulated second; 0 = off',
+                       read_only=True, low=0.0)
+        camera_hz = p('camera_rate_hz', 0.0, '/camera/image_raw images per simulated second; 0 = off',
+                      read_only=True, low=0.0)
+        visual = p('visual', 'box', "'box' (fast) or 'mesh' (the iCub's meshes)", read_only=True,
+                   choices=('box', 'mesh'))
         self.snapshot_dir = p('snapshot_dir', '', "folder for a frame strip and an end-state picture of each "
-                                                  "judged action; '' = none")
-        self.frame_every = max(1, p('frame_every', 10, 'control ticks between frames of the strip'))
-        self.settle_ticks = max(0, p('settle_ticks', 10, 'control ticks the object settles before judging'))
+                                                  "judged action; '' = none", read_only=True)
+        self.frame_every = p('frame_every', 10, 'control ticks between frames of the strip', read_only=True, low=1)
+        self.settle_ticks = p('settle_ticks', 10, 'control ticks the object settles before judging',
+                              read_only=True, low=0)
         self.action_timeout = p('action_timeout', 30.0, 'simulated seconds after which an action that no node '
-                                                        'reported done is dropped unjudged')
+                                                        'reported done is dropped unjudged', read_only=True,
+                                low=0.0)
+        self.lockstep_timeout = p('lockstep_timeout', 1.0, 'at real_time_factor 0: wall seconds to wait for a '
+                                                           "trajectory's next point", read_only=True, low=0.0)
         self.action: Action | None = None
         self._validate()
         self.sim = ICubSim(SimConfig(gui=gui, visual=visual))
         self.tracker = ObjectTracker(self.sim)
         hz = self.sim.config.control_hz
+        self.dt = 1.0 / hz
         self.tracker_every = max(1, round(hz / tracker_hz)) if tracker_hz > 0 else 0
         self.camera_every = max(1, round(hz / camera_hz)) if camera_hz > 0 else 0
         self.paused = False
-        self.pending: list[tuple[float, dict[str, float]]] = []  # (sim time, targets) of trajectory points
+        self.follower = TrajectoryFollower()
+        self._waiting_since: float | None = None   # wall time the lockstep started waiting
 
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
         self.joint_pub = self.create_publisher(JointState, Topic.JOINT_STATES, 10)
         self.clock_pub = self.create_publisher(Clock, Topic.CLOCK, 10)
         self.target_pub = self.create_publisher(PointStamped, Topic.TRACKER_TARGET, 10)
         self.fixated_pub = self.create_publisher(Bool, Topic.TRACKER_FIXATED, 10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.object_pub = self.create_publisher(String, Topic.TRACKER_OBJECT, latched)
         self.image_pub = self.create_publisher(Image, Topic.CAMERA, 2) if self.camera_every else None
         self.pose_pubs = {n: self.create_publisher(PoseStamped, Topic.object_pose(n), 10) for n in objects.NAMES}
-        self.create_subscription(JointTrajectory, Topic.JOINT_TRAJECTORY, self.on_trajectory, 10)
-        self.create_subscription(DiagnosticStatus, Topic.COMMAND_STATUS, self.on_status, 10)
+        self.create_subscription(JointTrajectory, Topic.JOINT_TRAJECTORY,
+                                 guarded(self, self.on_trajectory, self.report_error), 10)
+        self.create_subscription(DiagnosticStatus, Topic.COMMAND_STATUS,
+                                 guarded(self, self.on_status, self.report_error), 10)
         self.create_service(Trigger, '~/reset', self.on_reset)
         self.create_service(SetBool, '~/pause', self.on_pause)
         self.create_service(Trigger, '~/step', self.on_step)
         self.reset_scene()
-        period = 1.0 / (hz * self.rtf) if self.rtf > 0 else 0.0
-        self.timer = self.create_timer(period, self.tick)
+        period = self.dt / self.rtf if self.rtf > 0 else 0.0
+        # A steady clock: the bridge makes simulated time, it does not follow it.
+        self.timer = self.create_timer(period, guarded(self, self.tick, self.report_error),
+                                       clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f'iCub at the table with the {self.object} at location {self.location}; '
                                f'{hz:g} Hz control, real-time factor {self.rtf or "max"}')
 
-    def _param(self, name, default, description):
-        return self.declare_parameter(name, default, ParameterDescriptor(description=description)).value
+    def _param(self, name, default, description, **kw):
+        return declare(self, name, default, description, **kw)
+
+    def report_error(self, message: str) -> None:
+        """An ERROR on /command_status: a message this node could not use, and why."""
+        self.status_pub.publish(make_status(self.get_name(), False, message))
 
     def _validate(self) -> None:
         if self.object not in objects.OBJECTS:
@@ -116,15 +153,18 @@ class BridgeNode(Node):
             raise ValueError(f'parameter location={self.location}: must be 0-{len(objects.LOCATIONS) - 1}')
         if self.track and self.track not in objects.OBJECTS:
             raise ValueError(f'parameter track={self.track!r}: choose one of {", ".join(objects.NAMES)} or ""')
-        if self.rtf < 0:
-            raise ValueError('parameter real_time_factor must be >= 0')
 
     # -- scene ---------------------------------------------------------------------------------
     def reset_scene(self) -> None:
         self.sim.reset(self.object, self.location, self.seed)
-        self.tracker.set_target(self.track or None)
-        self.pending.clear()
+        self.set_tracker_target(self.track or None)
+        self.follower.clear()
         self.action = None
+
+    def set_tracker_target(self, name: str | None) -> None:
+        """Point the tracker at ``name`` and say so on tracker/object ('' for none)."""
+        self.tracker.set_target(name)
+        self.object_pub.publish(String(data=name or ''))
 
     def on_reset(self, request, response):
         self.object = self.get_parameter('object').value
@@ -159,20 +199,34 @@ class BridgeNode(Node):
     def on_trajectory(self, msg: JointTrajectory) -> None:
         unknown = [n for n in msg.joint_names if n not in INDEX]
         if unknown:
-            self.get_logger().warning(f'rejected /joint_trajectory: unknown joint(s) {unknown}; '
-                                      f'joints are the 41 iCub motor names, e.g. r_elbow')
+            self.reject_trajectory(f'unknown joint(s) {unknown}; joints are the 41 iCub motor names, e.g. r_elbow')
             return
         if not msg.points:
             return
-        now = self.sim.time
         bad = [i for i, pt in enumerate(msg.points) if len(pt.positions) != len(msg.joint_names)]
         if bad:
-            self.get_logger().warning(f'rejected /joint_trajectory: point(s) {bad} do not have one position '
-                                      f'per joint name ({len(msg.joint_names)})')
+            self.reject_trajectory(f'point(s) {bad} do not have one position per joint name '
+                                   f'({len(msg.joint_names)})')
             return
+        for i, pt in enumerate(msg.points):
+            j = first_bad_position(pt.positions)
+            if j is not None:
+                self.reject_trajectory(f'point {i}: {msg.joint_names[j]} = {pt.positions[j]} is not a finite number')
+                return
+        now = self.sim.time
+        stamp = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        start = stamp if stamp > 0 else now     # a zero stamp means now, as joint_trajectory_controller reads it
+        points = [(start + pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9,
+                   dict(zip(msg.joint_names, pt.positions))) for pt in msg.points]
+        current = self.sim.targets
         # A new trajectory replaces the rest of the old one, as ros2_control's controllers do.
-        self.pending = [(now + pt.time_from_start.sec + pt.time_from_start.nanosec * 1e-9,
-                         dict(zip(msg.joint_names, pt.positions))) for pt in msg.points]
+        self.follower.replace(points, now, {n: float(current[INDEX[n]]) for n in msg.joint_names})
+        if self.action is not None:
+            self.action.moving = True
+
+    def reject_trajectory(self, why: str) -> None:
+        self.get_logger().warning(f'rejected {self.resolve_topic_name(Topic.JOINT_TRAJECTORY)}: {why}')
+        self.report_error(f'trajectory rejected: {why}')
 
     def on_status(self, msg: DiagnosticStatus) -> None:
         if msg.name == self.get_name():
@@ -188,12 +242,16 @@ class BridgeNode(Node):
         noun = values.get(Key.NOUN_WORD)
         if msg.level != DiagnosticStatus.OK or not noun:
             return
+        if self.action is not None:
+            # Still performing (and judging) the last command: the controller rejects this one as busy,
+            # so the eyes stay on the object being acted on.
+            return
         if not self.track:
             if noun not in self.sim.objects:
                 self.get_logger().warning(f'asked to look at the {noun}, but the table has {list(self.sim.objects)}')
-            self.tracker.set_target(noun if noun in objects.OBJECTS else None)
+            self.set_tracker_target(noun if noun in objects.OBJECTS else None)
         verb = values.get(Key.VERB_WORD)
-        if verb in VERBS and noun in self.sim.objects and self.action is None:
+        if verb in VERBS and noun in self.sim.objects:
             pos, _ = self.sim.object_pose(noun)
             self.action = Action(verb, noun, acting_side(pos[1]), Trace(object_start=pos), self.sim.time)
 
@@ -224,18 +282,34 @@ class BridgeNode(Node):
         message = f'{act.verb} the {act.noun}: {"achieved" if ok else "not achieved"} ({why})'
         self.status_pub.publish(make_level_status(
             self.get_name(), DiagnosticStatus.OK if ok else DiagnosticStatus.WARN, message, **values))
-        (self.get_logger().info if ok else self.get_logger().warning)(message)
+        log(self, ok, message)
 
     # -- loop ----------------------------------------------------------------------------------
     def tick(self) -> None:
-        if not self.paused:
-            self.advance()
+        if self.paused or self.waiting_for_trajectory():
+            return
+        self.advance()
+
+    def waiting_for_trajectory(self) -> bool:
+        """Lockstep at real_time_factor 0: hold the step while an action's trajectory has no point due
+        by the end of it (its controller has not sent it yet), for at most lockstep_timeout wall seconds."""
+        act = self.action
+        if self.rtf > 0 or act is None or not act.moving or act.settle is not None \
+                or self.follower.last_due >= self.sim.time + self.dt - 1e-9:
+            self._waiting_since = None
+            return False
+        now = time.monotonic()
+        if self._waiting_since is None:
+            self._waiting_since = now
+        if now - self._waiting_since < self.lockstep_timeout:
+            return True
+        self._waiting_since = None
+        return False
 
     def advance(self) -> None:
-        due = [t for t in self.pending if t[0] <= self.sim.time + 1e-9]
-        for _, targets in due:
+        targets = self.follower.targets_at(self.sim.time + self.dt)
+        if targets:
             self.sim.set_targets(targets)
-        self.pending = self.pending[len(due):]
         if self.tracker_every and self.sim.ticks % self.tracker_every == 0:
             result = self.tracker.update()
             stamp = self.stamp()

@@ -14,24 +14,37 @@ N_LOCATIONS = 6
 
 
 class Topic:
-    """The graph's topics (absolute; docs/interfaces.md)."""
+    """The graph's topics, relative: in the root namespace they are /command, /semantic_command, ...;
+    a namespace (``bringup --namespace /icub``) or a remap moves them. /clock stays absolute, as
+    ROS's simulated time reads it (docs/interfaces.md)."""
 
-    COMMAND = '/command'                        # std_msgs/String: user -> parser
-    SEMANTIC_COMMAND = '/semantic_command'      # std_msgs/Float32MultiArray [verb, noun]: parser -> controller
-    COMMAND_STATUS = '/command_status'          # diagnostic_msgs/DiagnosticStatus: parser, controller, bridge
-    JOINT_STATES = '/joint_states'              # sensor_msgs/JointState: bridge, 41 motor joints
-    JOINT_TRAJECTORY = '/joint_trajectory'      # trajectory_msgs/JointTrajectory: controller -> bridge
-    TRACKER_TARGET = '/tracker/target'          # geometry_msgs/PointStamped: bridge's tracker
-    TRACKER_FIXATED = '/tracker/fixated'        # std_msgs/Bool: bridge's tracker
+    COMMAND = 'command'                         # std_msgs/String: user -> parser
+    SEMANTIC_COMMAND = 'semantic_command'       # std_msgs/Float32MultiArray [verb, noun]: parser -> controller
+    COMMAND_STATUS = 'command_status'           # diagnostic_msgs/DiagnosticStatus: parser, controller, bridge
+    JOINT_STATES = 'joint_states'               # sensor_msgs/JointState: bridge, 41 motor joints
+    JOINT_TRAJECTORY = 'joint_trajectory'       # trajectory_msgs/JointTrajectory: controller -> bridge
+    TRACKER_TARGET = 'tracker/target'           # geometry_msgs/PointStamped: bridge's tracker
+    TRACKER_FIXATED = 'tracker/fixated'         # std_msgs/Bool: bridge's tracker
+    TRACKER_OBJECT = 'tracker/object'           # std_msgs/String (latched): the object the tracker follows
     CLOCK = '/clock'                            # rosgraph_msgs/Clock: bridge, simulation time
-    CAMERA = '/camera/image_raw'                # sensor_msgs/Image: bridge, left eye
-    SOM_CODE = '/som/code'                      # std_msgs/Float32MultiArray: som_encoder
-    MTRNN_OUTPUT = '/mtrnn/output'              # std_msgs/Float32MultiArray: MTRNN -> som_decoder
+    CAMERA = 'camera/image_raw'                 # sensor_msgs/Image: bridge, left eye
+    SOM_CODE = 'som/code'                       # std_msgs/Float32MultiArray: som_encoder
+    MTRNN_OUTPUT = 'mtrnn/output'               # std_msgs/Float32MultiArray: MTRNN -> som_decoder
 
     @staticmethod
     def object_pose(name: str) -> str:
         """geometry_msgs/PoseStamped of object ``name``: bridge, ground truth for evaluation."""
-        return f'/objects/{name}/pose'
+        return f'objects/{name}/pose'
+
+    @staticmethod
+    def root(topic: str) -> str:
+        """The topic's name in the root namespace: 'joint_states' -> '/joint_states' (as bags record it)."""
+        return '/' + topic.lstrip('/')
+
+    @staticmethod
+    def matches(recorded: str, topic: str) -> bool:
+        """Whether a recorded (absolute) topic name is ``topic`` in some namespace: '/icub/joint_states'."""
+        return recorded == topic or recorded.endswith('/' + topic.lstrip('/'))
 
 
 class Node:

@@ -1,10 +1,6 @@
 """The /command_status message (diagnostic_msgs/DiagnosticStatus) of the parser, the controller and the bridge."""
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from .names import Topic
-
-TOPIC = Topic.COMMAND_STATUS
-
 
 def make_status(node_name: str, accepted: bool, message: str, **values) -> DiagnosticStatus:
     """OK (accepted) or ERROR (rejected) status; ``values`` (names.Key) become KeyValue pairs."""

@@ -12,7 +12,7 @@ from std_msgs.msg import Float32MultiArray
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from icub_sim_bridge.names import Topic
-from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.node_main import guarded, spin
 
 from . import layout
 from .encoder_node import codec_parameter
@@ -25,7 +25,7 @@ class DecoderNode(Node):
         lo, hi = layout.limits()
         self.lo, self.hi = lo[layout.MODALITIES['motor']], hi[layout.MODALITIES['motor']]
         self.pub = self.create_publisher(JointTrajectory, Topic.JOINT_TRAJECTORY, 10)
-        self.create_subscription(Float32MultiArray, Topic.MTRNN_OUTPUT, self.on_output, 10)
+        self.create_subscription(Float32MultiArray, Topic.MTRNN_OUTPUT, guarded(self, self.on_output), 10)
 
     def on_output(self, msg):
         if len(msg.data) != self.codec.io_size:

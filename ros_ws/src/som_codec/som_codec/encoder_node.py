@@ -12,7 +12,7 @@ from std_msgs.msg import Float32MultiArray
 
 from icub_sim_bridge.joints import MOTOR_JOINTS
 from icub_sim_bridge.names import Topic
-from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.node_main import declare, guarded, spin
 
 from . import layout
 from .codec import Codec
@@ -20,7 +20,7 @@ from .codec import Codec
 
 def codec_parameter(node) -> Codec:
     """The codec named by the node's ``codec_file`` parameter (declared here), or a clear error."""
-    path = node.declare_parameter('codec_file', '').value
+    path = declare(node, 'codec_file', '', 'the codec.npz that `mtrnn-lang train` wrote', read_only=True)
     if not path:
         raise ValueError('parameter codec_file is empty: give the codec.npz that `mtrnn-lang train` wrote')
     return Codec.load(path)
@@ -32,8 +32,8 @@ class EncoderNode(Node):
         self.codec = codec_parameter(self)
         self.command = None
         self.pub = self.create_publisher(Float32MultiArray, Topic.SOM_CODE, 10)
-        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, self.on_command, 10)
-        self.create_subscription(JointState, Topic.JOINT_STATES, self.on_joints, 10)
+        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, guarded(self, self.on_command), 10)
+        self.create_subscription(JointState, Topic.JOINT_STATES, guarded(self, self.on_joints), 10)
         self.get_logger().info(f'encoding steps into {self.codec.io_size} SOM units '
                                f'from {self.get_parameter("codec_file").value}')
 

@@ -23,12 +23,12 @@ def parser_figures(n_commands: int = 500, window: int = 8) -> list[Figure]:
     from icub_sim_bridge.names import Node, Topic
 
     from ..nodes.graph_client import localhost_only, private_domain_id, spin_until
-    from ..nodes.launch import DEFAULT_PARAMS, start_node
+    from ..nodes.launch import DEFAULT_PARAMS, Graph
 
     domain = private_domain_id()
     env = localhost_only(dict(os.environ, ROS_DOMAIN_ID=str(domain)))
     with tempfile.TemporaryDirectory() as logs:
-        proc = start_node(Node.PARSER, DEFAULT_PARAMS, env=env, log_dir=Path(logs))
+        graph = Graph(DEFAULT_PARAMS, env=env, log_dir=Path(logs)).start([Node.PARSER])
         context = Context()
         rclpy.init(context=context, domain_id=domain)
         node = rclpy.create_node('bench_parser_client', context=context)
@@ -52,7 +52,6 @@ def parser_figures(n_commands: int = 500, window: int = 8) -> list[Figure]:
         finally:
             node.destroy_node()
             rclpy.try_shutdown(context=context)
-            proc.proc.terminate()
-            proc.proc.wait(10)
+            graph.stop()
     return [Figure('parser.commands_per_second', n_commands / elapsed, 'commands/s', '>= 100',
                    f'{n_commands} commands, {window} in flight, parser in its own process')]

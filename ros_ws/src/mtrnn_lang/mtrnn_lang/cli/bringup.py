@@ -1,7 +1,14 @@
-"""Start the graph's nodes, each in its own process, from one ROS 2 params YAML.
+"""Start the graph's nodes, each in its own process, from one graph file (a ROS 2 params YAML).
 
-Prints each node as it comes up; Ctrl-C stops them all. If a node dies, says
-which and stops the rest (exit status 1).
+By default the whole graph acts: the parser, the simulated iCub and the MTRNN
+controller with the network shipped with the package, all on the simulator's
+/clock; then `mtrnn-lang send "lift the ball"` makes the robot act, and the
+bridge's verdict arrives on /command_status. Prints each node as it comes up;
+Ctrl-C stops them all. A node that dies is restarted when its entry says
+`respawn: true` (at most `respawn_max` times, a log line each); if a node dies
+for good, says which and stops the rest (exit status 1). --namespace puts the
+whole graph under a namespace (/icub/command, /icub/joint_states, ...; /clock
+stays global).
 """
 from __future__ import annotations
 
@@ -14,8 +21,10 @@ from pathlib import Path
 def add_arguments(parser):
     from ..nodes.launch import DEFAULT_PARAMS
     parser.add_argument('--params', type=Path, default=DEFAULT_PARAMS,
-                        help='ROS 2 params YAML; its top-level keys are the nodes to start '
+                        help='graph file: a ROS 2 params YAML whose top-level keys are the nodes to start '
                              '(default: the packaged config/graph.yaml)')
+    parser.add_argument('--namespace', default='', metavar='NS',
+                        help='run every node under this namespace, e.g. /icub (passes -r __ns:=NS to each)')
     parser.add_argument('--up-timeout', type=float, default=60.0,
                         help='seconds for every node to appear on the graph (default: %(default)s)')
     parser.add_argument('--log-dir', type=Path, default=None,
@@ -29,12 +38,16 @@ def run(args) -> int:
     except ValueError as exc:
         print(f'error: {exc}')
         return 2
-    graph = Graph(args.params.resolve(), log_dir=args.log_dir)
+    namespace = args.namespace.rstrip('/')
+    if namespace and not namespace.startswith('/'):
+        namespace = '/' + namespace
+    graph = Graph(args.params.resolve(), log_dir=args.log_dir, namespace=namespace)
     stopping = []
     # Also when started in the background of a script, where SIGINT comes in ignored.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, lambda *_: stopping.append(True))
-    print(f'starting {", ".join(names)} (ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})', flush=True)
+    where = f' under {namespace}' if namespace else ''
+    print(f'starting {", ".join(names)}{where} (ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")})', flush=True)
     graph.start(names)
     try:
         code = _supervise(graph, names, args.up_timeout, stopping)
@@ -56,9 +69,9 @@ def _supervise(graph, names, up_timeout, stopping) -> int:
         up: set[str] = set()
         deadline = time.monotonic() + up_timeout
         while not stopping:
-            dead = graph.dead()
-            if dead:
-                for n in dead:
+            gone = graph.respawn(log=lambda line: print(line, flush=True))
+            if gone:
+                for n in gone:
                     print(f'node {n.name} died (exit code {n.returncode}); stopping the rest', flush=True)
                 return 1
             if len(up) < len(names):

@@ -15,7 +15,8 @@ import os
 import time
 from pathlib import Path
 
-SHIPPED = Path(__file__).resolve().parent.parent / 'data' / 'demo_checkpoint.pt'
+from .. import SHIPPED_CHECKPOINT as SHIPPED
+
 # The shipped network (set 1 held out) lifts the ball at locations 0 and 4 of 6 in physics; at 4
 # with the larger margin (7.2 cm in physics, 7.1 cm in each of two runs of the graph; 5 cm needed).
 DEMO_LOCATION = 4
@@ -46,7 +47,7 @@ def run(args) -> int:
     from ..language import dictionary
     from ..language.command_parser import CommandParser
     from ..nodes.graph_client import private_domain_id, spin_until
-    from ..nodes.launch import DEFAULT_PARAMS, Graph
+    from ..nodes.launch import DEFAULT_PARAMS, Graph, graph_nodes
 
     parsed = CommandParser(dictionary.load('9x9')).parse(args.text)
     if not parsed.accepted:
@@ -58,12 +59,12 @@ def run(args) -> int:
     params = yaml.safe_load(DEFAULT_PARAMS.read_text())
     params[Node.BRIDGE]['ros__parameters'].update(
         object=parsed.noun_word, location=args.location, gui=args.gui, snapshot_dir=str(args.out.resolve()))
-    params[Node.CONTROLLER] = {'ros__parameters': {'checkpoint': str(args.checkpoint.resolve())}}
+    params[Node.CONTROLLER]['ros__parameters']['checkpoint'] = str(args.checkpoint.resolve())
     args.out.mkdir(parents=True, exist_ok=True)
     params_file = args.out / 'graph.yaml'
     params_file.write_text(yaml.safe_dump(params, sort_keys=False))
     os.environ.setdefault('ROS_DOMAIN_ID', str(private_domain_id()))
-    names = list(params)
+    names = graph_nodes(params_file)
     print(f'bringing up {", ".join(names)} (ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}, logs in {args.out})')
     start = time.monotonic()
     with Graph(params_file, log_dir=args.out / 'logs') as graph:
@@ -81,8 +82,9 @@ def run(args) -> int:
                         and node.count_subscribers(Topic.SEMANTIC_COMMAND) >= 1
                         and node.count_subscribers(Topic.TRACKER_FIXATED) >= 1)
 
-            def first(source, since=0):
-                return next((s for s in statuses[since:] if s.name == source), None)
+            def first(source, key=None):
+                return next((s for s in statuses if s.name == source and (key is None or any(
+                    kv.key == key for kv in s.values))), None)
 
             if not spin_until(node, lambda: up() or graph.dead(), 120.0) or graph.dead():
                 print(f'the graph did not come up; see {args.out / "logs"}')
@@ -101,18 +103,18 @@ def run(args) -> int:
             print(f'accepted: verb {values[Key.VERB]} ({values[Key.VERB_WORD]}), noun {values[Key.NOUN]} '
                   f'({values[Key.NOUN_WORD]}); the iCub looks at the {values[Key.NOUN_WORD]} and acts')
             t0 = time.monotonic()
-            if not spin_until(node, lambda: first(Node.CONTROLLER) is not None, 40.0):
+            if not spin_until(node, lambda: first(Node.CONTROLLER, Key.ACTION) is not None, 40.0):
                 print('the controller did not finish within 40 s')
                 return 1
-            done = first(Node.CONTROLLER)
+            done = first(Node.CONTROLLER, Key.ACTION)
             if done.level != DiagnosticStatus.OK:
                 print(f'the controller failed: {done.message}')
                 return 1
             print(f'controller: {done.message} ({time.monotonic() - t0:.1f} s)')
-            if not spin_until(node, lambda: first(Node.BRIDGE) is not None, 20.0):
+            if not spin_until(node, lambda: first(Node.BRIDGE, Key.ACHIEVED) is not None, 20.0):
                 print('the simulator gave no verdict')
                 return 1
-            verdict = first(Node.BRIDGE)
+            verdict = first(Node.BRIDGE, Key.ACHIEVED)
             result = status_values(verdict)
             print(f'result: {verdict.message}')
             for key in (Key.FRAMES_PICTURE, Key.END_PICTURE):

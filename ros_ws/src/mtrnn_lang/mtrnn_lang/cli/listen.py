@@ -84,7 +84,7 @@ def _with_parser(args, results) -> int:
     import rclpy
 
     from ..nodes.graph_client import CommandClient
-    from ..nodes.launch import DEFAULT_PARAMS, start_node
+    from ..nodes.launch import DEFAULT_PARAMS, Graph
 
     rclpy.init()
     node = rclpy.create_node(f'mtrnn_lang_listen_{os.getpid()}')
@@ -101,10 +101,10 @@ def _with_parser(args, results) -> int:
                 continue
             if not looked and not client.wait_for_parser(args.wait):
                 print('no command parser running; starting one', flush=True)
-                own = start_node('command_parser', DEFAULT_PARAMS, log_dir=Path(logs.name))
+                own = Graph(DEFAULT_PARAMS, log_dir=Path(logs.name)).start(['command_parser'])
             looked = True
             code = client.ask(r.text, args.timeout)
-            if own is not None and own.returncode is not None:
+            if own is not None and own.dead():
                 print(f'the command parser died; its log:\n{(Path(logs.name) / "command_parser.log").read_text()}')
                 return 2
         return code
@@ -112,6 +112,5 @@ def _with_parser(args, results) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
         if own is not None:
-            own.proc.terminate()
-            own.proc.wait(10)
+            own.stop()
         logs.cleanup()

@@ -165,10 +165,14 @@ def to_rosbags(msg):
 
 
 def read_bag(path: str | Path, topics: list[str] | None = None):
-    """Yield (topic, timestamp ns, message) from a bag, deserialised with rosbags' typestore."""
+    """Yield (topic, timestamp ns, message) from a bag, deserialised with rosbags' typestore.
+
+    ``topics`` by name in any namespace: 'joint_states' or '/joint_states' also reads '/icub/joint_states'.
+    """
+    from icub_sim_bridge.names import Topic
     ts = typestore()
     with Reader(Path(path)) as reader:
-        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        conns = [c for c in reader.connections if topics is None or any(Topic.matches(c.topic, t) for t in topics)]
         for conn, stamp, raw in reader.messages(connections=conns):
             yield conn.topic, stamp, ts.deserialize_cdr(raw, conn.msgtype)
 

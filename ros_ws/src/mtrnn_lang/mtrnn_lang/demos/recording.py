@@ -114,6 +114,9 @@ class Recorder:
         writer = BagWriter(path)
         t0 = [0.0]
 
+        def write(topic, msg, ns):   # bags name topics as the root namespace does: /joint_states
+            writer.write_msg(Topic.root(topic), msg, ns)
+
         def stamp():
             t = sim.time - t0[0]
             ns = int(round(t * 1e9))
@@ -123,33 +126,32 @@ class Recorder:
             t0[0] = sim.time
             ns, _ = stamp()
             text = f'{job.verb} the {job.noun}'
-            writer.write_msg(Topic.COMMAND, message('std_msgs/msg/String', data=text), ns)
-            writer.write_msg(Topic.SEMANTIC_COMMAND, message('std_msgs/msg/Float32MultiArray',
-                                                             data=[verb_value, noun_value]), ns)
+            write(Topic.COMMAND, message('std_msgs/msg/String', data=text), ns)
+            write(Topic.SEMANTIC_COMMAND, message('std_msgs/msg/Float32MultiArray', data=[verb_value, noun_value]), ns)
             values = {Key.TEXT: text, Key.VERB: f'{verb_value:.1f}', Key.NOUN: f'{noun_value:.1f}',
                       Key.VERB_WORD: job.verb, Key.NOUN_WORD: job.noun}
-            writer.write_msg(Topic.COMMAND_STATUS, message(
+            write(Topic.COMMAND_STATUS, message(
                 'diagnostic_msgs/msg/DiagnosticStatus', level=OK, name=Node.PARSER, message=f'{job.verb} {job.noun}',
                 values=[message('diagnostic_msgs/msg/KeyValue', key=k, value=v) for k, v in values.items()]), ns)
 
         def on_tick(t):
             ns, st = stamp()
             header = message('std_msgs/msg/Header', stamp=st, frame_id='world')
-            writer.write_msg(Topic.CLOCK, message('rosgraph_msgs/msg/Clock', clock=st), ns)
+            write(Topic.CLOCK, message('rosgraph_msgs/msg/Clock', clock=st), ns)
             q, qd = sim.joint_state()
-            writer.write_msg(Topic.JOINT_STATES, message(
+            write(Topic.JOINT_STATES, message(
                 'sensor_msgs/msg/JointState', header=message('std_msgs/msg/Header', stamp=st),
                 name=list(MOTOR_JOINTS), position=q, velocity=qd), ns)
             p, q = sim.object_pose(job.noun)
-            writer.write_msg(Topic.object_pose(job.noun), message('geometry_msgs/msg/PoseStamped', header=header,
-                             pose=message('geometry_msgs/msg/Pose', position=point(p), orientation=message(
-                                 'geometry_msgs/msg/Quaternion', x=float(q[0]), y=float(q[1]), z=float(q[2]),
-                                 w=float(q[3])))), ns)
+            orientation = message('geometry_msgs/msg/Quaternion', x=float(q[0]), y=float(q[1]), z=float(q[2]),
+                                  w=float(q[3]))
+            write(Topic.object_pose(job.noun), message('geometry_msgs/msg/PoseStamped', header=header, pose=message(
+                'geometry_msgs/msg/Pose', position=point(p), orientation=orientation)), ns)
             last = teacher.tracker.last
             if t % TRACKER_EVERY == 0:
-                writer.write_msg(Topic.TRACKER_FIXATED, message('std_msgs/msg/Bool', data=bool(last.fixated)), ns)
+                write(Topic.TRACKER_FIXATED, message('std_msgs/msg/Bool', data=bool(last.fixated)), ns)
                 if last.seen and last.target is not None:
-                    writer.write_msg(Topic.TRACKER_TARGET, message(
+                    write(Topic.TRACKER_TARGET, message(
                         'geometry_msgs/msg/PointStamped', header=header, point=point(last.target)), ns)
 
         try:

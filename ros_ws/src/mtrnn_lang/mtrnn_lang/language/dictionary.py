@@ -8,13 +8,14 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import yaml
 
+from .. import DATA
+
 FORMAT = 1
-DEFAULT_FILE = resources.files('mtrnn_lang') / 'data' / 'dictionary.yaml'
+DEFAULT_FILE = DATA / 'dictionary.yaml'
 WORD_RE = re.compile(r'^[a-z]+( [a-z]+)*$')
 
 

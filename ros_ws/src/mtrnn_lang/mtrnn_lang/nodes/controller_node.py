@@ -1,102 +1,172 @@
 """mtrnn_controller node: an accepted /semantic_command becomes 100 steps of arm and torso targets.
 
-On a command it waits for the tracker to fixate the object (/tracker/fixated;
-ERROR status after ``fixation_timeout`` s), takes the current joint state as the
-first step, then generates one step per 50 ms with the MTRNN and publishes the
-decoded torso and arm targets on /joint_trajectory (the head stays with the
-tracker). A command that arrives while it acts is rejected; an OK status with
-action=done says when it is done (the bridge then judges the verb's effect).
+A command is two finite numbers within the dictionary's verb and noun values;
+anything else gets an ERROR status saying why and starts nothing. On a command
+it waits until the tracker follows the command's object (/tracker/object) and
+has fixated it since (/tracker/fixated; ERROR with action=failed after
+``fixation_timeout`` s), takes the current joint state as the first step, then
+runs one network step per 50 ms of the node's clock (simulated time, /clock,
+with ``use_sim_time``) and publishes the decoded torso and arm targets on
+/joint_trajectory, each point due 50 ms after it arrives (the head
+stays with the tracker). A command that arrives while it acts is rejected as
+busy; an OK status with action=done says when it is done (the bridge then
+judges the verb's effect). ``checkpoint`` '' is the network shipped with the
+package.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Bool, Float32MultiArray
+from std_msgs.msg import Bool, Float32MultiArray, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from icub_sim_bridge.joints import MOTOR_JOINTS
-from icub_sim_bridge.names import ACTION_DONE, ACTION_FAILED, STEPS, Key, Topic
+from icub_sim_bridge.names import ACTION_DONE, ACTION_FAILED, STEP_SECONDS, STEPS, Key, Topic
 from icub_sim_bridge.names import Node as Names
-from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.node_main import declare, guarded, log, spin
 from icub_sim_bridge.status import make_status
 from som_codec import layout
 
+from .. import SHIPPED_CHECKPOINT as SHIPPED
 from ..control.controller import MTRNNController
+from ..language import dictionary
 
 
 class ControllerNode(Node):
     def __init__(self):
         super().__init__(Names.CONTROLLER)
-        checkpoint = self.declare_parameter('checkpoint', '').value
-        if not checkpoint:
-            raise ValueError('parameter checkpoint is empty: give RUN/checkpoint.pt from `mtrnn-lang train`')
-        self.timeout = self.declare_parameter('fixation_timeout', 5.0).value
-        rate = self.declare_parameter('rate_hz', 20.0).value
-        feedback = self.declare_parameter('feedback_joint_states', False).value
-        self.controller = MTRNNController(checkpoint, feedback=feedback)
+        checkpoint = declare(self, 'checkpoint', '', "RUN/checkpoint.pt from `mtrnn-lang train`; '' = the "
+                                                     'network shipped with the package', read_only=True)
+        self.timeout = declare(self, 'fixation_timeout', 5.0, 'seconds (of /clock) to wait for the tracker to '
+                                                             'fixate the object', read_only=True, low=0.0)
+        feedback = declare(self, 'feedback_joint_states', False, 'feed the measured joints back into the network '
+                                                                 'at each step (the paper does not)', read_only=True)
+        name = declare(self, 'dictionary', '9x9', 'dictionary of the commands (9x9 or 3x3)', read_only=True)
+        path = declare(self, 'dictionary_file', '', "'' = the bundled dictionary; or your own YAML",
+                       read_only=True)
+        self.dictionary = dictionary.load(name, path or None)
+        self.controller = MTRNNController(checkpoint or SHIPPED, feedback=feedback)
         self.state = 'idle'
         self.command = None
         self.waited = 0.0
         self.joints = None
         self.fixated = False
-        self.period = 1.0 / rate
+        self.tracking = ''
+        self.period = STEP_SECONDS
         self.traj_pub = self.create_publisher(JointTrajectory, Topic.JOINT_TRAJECTORY, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
-        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, self.on_command, 10)
-        self.create_subscription(JointState, Topic.JOINT_STATES, self.on_joints, 10)
-        self.create_subscription(Bool, Topic.TRACKER_FIXATED, self.on_fixated, 10)
-        self.create_timer(self.period, self.tick)
-        self.get_logger().info(f'MTRNN controller ready ({checkpoint}, feedback {feedback})')
+        report = self.report_error
+        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, guarded(self, self.on_command, report), 10)
+        self.create_subscription(JointState, Topic.JOINT_STATES, guarded(self, self.on_joints, report), 10)
+        self.create_subscription(Bool, Topic.TRACKER_FIXATED, guarded(self, self.on_fixated, report), 10)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.create_subscription(String, Topic.TRACKER_OBJECT, guarded(self, self.on_tracking, report), latched)
+        # The node's clock: simulated time (/clock) with use_sim_time, one network step per 50 ms of it.
+        self.create_timer(self.period, guarded(self, self.tick, self.fail))
+        self.get_logger().info(f'MTRNN controller ready ({checkpoint or SHIPPED}, feedback {feedback})')
 
+    # -- status ----------------------------------------------------------------------------------
     def report(self, ok: bool, message: str) -> None:
-        """OK with action=done when the action ends, ERROR with action=failed when it cannot start."""
-        verb, noun = self.command if self.command is not None else ('', '')
+        """OK with action=done when the action ends, ERROR with action=failed when it cannot start or go on."""
+        verb, noun = self.command if self.command is not None else (math.nan, math.nan)
         self.status_pub.publish(make_status(self.get_name(), ok, message, **{
             Key.VERB: f'{verb:.1f}', Key.NOUN: f'{noun:.1f}', Key.ACTION: ACTION_DONE if ok else ACTION_FAILED}))
-        (self.get_logger().info if ok else self.get_logger().warning)(message)
+        log(self, ok, message)
 
+    def reject(self, message: str, data) -> None:
+        """An ERROR for a command that starts nothing."""
+        self.status_pub.publish(make_status(self.get_name(), False, message,
+                                            **{Key.VERB: _show(data, 0), Key.NOUN: _show(data, 1)}))
+        self.get_logger().warning(message)
+
+    def report_error(self, message: str) -> None:
+        self.status_pub.publish(make_status(self.get_name(), False, message))
+
+    def fail(self, message: str) -> None:
+        """The step itself failed: the action ends as failed, the node waits for the next command."""
+        if self.state != 'idle':
+            self.state = 'idle'
+            self.report(False, message)
+        else:
+            self.report_error(message)
+
+    # -- inputs ----------------------------------------------------------------------------------
     def on_command(self, msg: Float32MultiArray) -> None:
-        if len(msg.data) != 2:
+        data = list(msg.data)
+        why = self.invalid(data)
+        if why:
+            self.reject(f'semantic command {data}: {why}; nothing started', data)
             return
         if self.state != 'idle':
-            verb, noun = msg.data
-            self.status_pub.publish(make_status(
-                self.get_name(), False, f'busy: still performing verb {self.command[0]:.1f} noun '
-                                        f'{self.command[1]:.1f}; command rejected',
-                **{Key.VERB: f'{verb:.1f}', Key.NOUN: f'{noun:.1f}'}))
+            self.reject(f'busy: still performing verb {self.command[0]:.1f} noun {self.command[1]:.1f}; '
+                        'command rejected', data)
             return
-        self.command = (float(msg.data[0]), float(msg.data[1]))
+        self.command = (float(data[0]), float(data[1]))
         self.fixated = False
         self.waited = 0.0
         self.state = 'fixating'
+
+    def invalid(self, data) -> str:
+        """Why ``data`` is not a [verb, noun] of the dictionary ('' if it is one)."""
+        if len(data) != 2:
+            return f'expected 2 numbers [verb, noun], got {len(data)}'
+        for kind, x, table in (('verb', data[0], self.dictionary.verbs), ('noun', data[1], self.dictionary.nouns)):
+            if not math.isfinite(x):
+                return f'the {kind} {x} is not a finite number'
+            lo, hi = min(table.values()), max(table.values())
+            if not lo - 1e-6 <= x <= hi + 1e-6:
+                return f'the {kind} {x:g} is outside the {self.dictionary.name} dictionary\'s {kind}s, {lo:g}-{hi:g}'
+        return ''
 
     def on_joints(self, msg: JointState) -> None:
         index = {n: i for i, n in enumerate(msg.name)}
         if all(n in index for n in MOTOR_JOINTS):
             self.joints = np.array([msg.position[index[n]] for n in MOTOR_JOINTS])
 
+    def on_tracking(self, msg: String) -> None:
+        self.tracking = msg.data
+        self.fixated = False           # a fixation counts only once it is of this object
+
     def on_fixated(self, msg: Bool) -> None:
         self.fixated = msg.data
 
+    # -- loop ------------------------------------------------------------------------------------
     def tick(self) -> None:
         if self.state == 'fixating':
             self.waited += self.period
-            if self.fixated and self.joints is not None:
+            noun = self.dictionary.noun_word(self.command[1])
+            if self.fixated and self.tracking == noun and self.joints is not None:
                 self.controller.start(np.concatenate([self.command, self.joints]))
                 self.state = 'acting'
+                self.act()
             elif self.waited > self.timeout:
                 self.state = 'idle'
-                self.report(False, f'the tracker did not fixate the object within {self.timeout:g} s')
+                self.report(False, f'the tracker did not fixate the {noun} within {self.timeout:g} s')
         elif self.state == 'acting':
-            targets = self.controller.step(self.joints)
-            self.traj_pub.publish(JointTrajectory(joint_names=list(layout.MOTOR), points=[JointTrajectoryPoint(
-                positions=targets.tolist(), time_from_start=Duration())]))
-            if self.controller.t >= STEPS - 1:
-                self.state = 'idle'
-                self.report(True, f'done: {STEPS} steps generated')
+            self.act()
+
+    def act(self) -> None:
+        """One network step, published as a trajectory point due one step from now.
+
+        The header's stamp is zero, "start when received", as joint_trajectory_controller reads it:
+        the bridge receives it within the step it was made in (and, at real_time_factor 0, waits for it).
+        """
+        targets = self.controller.step(self.joints)
+        self.traj_pub.publish(JointTrajectory(joint_names=list(layout.MOTOR), points=[JointTrajectoryPoint(
+            positions=targets.tolist(), time_from_start=Duration(nanosec=int(round(self.period * 1e9))))]))
+        if self.controller.t >= STEPS - 1:
+            self.state = 'idle'
+            self.report(True, f'done: {STEPS} steps generated')
+
+
+def _show(data, i: int) -> str:
+    return f'{data[i]:.1f}' if len(data) > i and math.isfinite(data[i]) else str(data[i]) if len(data) > i else ''
 
 
 def main(args=None):

@@ -10,7 +10,7 @@ import random
 import time
 from typing import Callable
 
-from icub_sim_bridge.names import Key, Topic
+from icub_sim_bridge.names import ACTION_DONE, Key, Node, Topic
 from icub_sim_bridge.node_main import localhost_only  # noqa: F401 - one place, re-exported
 
 
@@ -42,7 +42,8 @@ def spin_until(node, predicate: Callable[[], bool], timeout: float, step: float 
 
 
 class CommandClient:
-    """Publishes commands on /command and prints the parser's /command_status answer to each."""
+    """Publishes commands on /command and prints the answers on /command_status: the parser's, and the
+    controller's and the bridge's when it waits for the action."""
 
     def __init__(self, node):
         from diagnostic_msgs.msg import DiagnosticStatus
@@ -57,8 +58,12 @@ class CommandClient:
         return spin_until(self.node, lambda: self.pub.get_subscription_count() > 0
                           and self.sub.get_publisher_count() > 0, timeout)
 
-    def ask(self, text: str, timeout: float) -> int:
-        """0 accepted, 1 rejected, 2 no answer; prints the answer."""
+    def ask(self, text: str, timeout: float, action_timeout: float = 0.0) -> int:
+        """0 accepted, 1 rejected, 2 no answer; prints the answer.
+
+        With ``action_timeout`` > 0 and a controller on the graph, also waits that long for the action:
+        the controller's done (or why it failed or refused) and the bridge's verdict, and prints them.
+        """
         from diagnostic_msgs.msg import DiagnosticStatus
         from std_msgs.msg import String
 
@@ -69,21 +74,50 @@ class CommandClient:
             print(f'no command parser answered within {timeout:g} s '
                   f'(is `mtrnn-lang bringup` running with ROS_DOMAIN_ID={os.environ.get("ROS_DOMAIN_ID", "0")}?)')
             return 2
+        self.replies.clear()
         self.pub.publish(String(data=text))
         escaped = text.encode('unicode_escape').decode('ascii')
 
         def reply():
-            return next((r for r in self.replies if status_values(r).get(Key.TEXT) == escaped), None)
+            return next((r for r in self.replies if r.name == Node.PARSER
+                         and status_values(r).get(Key.TEXT) == escaped), None)
 
         if not spin_until(self.node, lambda: reply() is not None, max(deadline - time.monotonic(), 1.0)):
             print(f'the parser did not answer {text!r} within {timeout:g} s')
             return 2
         answer = reply()
-        self.replies.remove(answer)
         values = status_values(answer)
-        if answer.level == DiagnosticStatus.OK:
-            print(f'accepted {text!r}: verb {values[Key.VERB]} ({values[Key.VERB_WORD]}), '
-                  f'noun {values[Key.NOUN]} ({values[Key.NOUN_WORD]})')
+        if answer.level != DiagnosticStatus.OK:
+            print(f'rejected {text!r}: {answer.message}')
+            return 1
+        print(f'accepted {text!r}: verb {values[Key.VERB]} ({values[Key.VERB_WORD]}), '
+              f'noun {values[Key.NOUN]} ({values[Key.NOUN_WORD]})', flush=True)
+        if action_timeout <= 0 or self.node.count_subscribers(Topic.SEMANTIC_COMMAND) == 0:
             return 0
-        print(f'rejected {text!r}: {answer.message}')
-        return 1
+        return self._follow(self.replies.index(answer), action_timeout)
+
+    def _follow(self, since: int, timeout: float) -> int:
+        """Print the controller's and the bridge's answers to the command accepted at ``since``."""
+        from diagnostic_msgs.msg import DiagnosticStatus
+
+        from icub_sim_bridge.status import status_values
+
+        def first(source, key):
+            return next((r for r in self.replies[since:] if r.name == source and (
+                key is None or key in status_values(r))), None)
+
+        deadline = time.monotonic() + timeout
+        if not spin_until(self.node, lambda: first(Node.CONTROLLER, None) is not None, timeout):
+            print(f'the controller did not finish within {timeout:g} s')
+            return 2
+        done = first(Node.CONTROLLER, None)
+        if done.level != DiagnosticStatus.OK or status_values(done).get(Key.ACTION) != ACTION_DONE:
+            print(f'the controller: {done.message}')
+            return 1
+        print(f'the controller: {done.message}', flush=True)
+        if not spin_until(self.node, lambda: first(Node.BRIDGE, Key.ACHIEVED) is not None,
+                          max(deadline - time.monotonic(), 1.0)):
+            print('the simulator gave no verdict')
+            return 2
+        print(f'result: {first(Node.BRIDGE, Key.ACHIEVED).message}')
+        return 0

@@ -5,7 +5,7 @@ from std_msgs.msg import Float32MultiArray, MultiArrayDimension, String
 
 from icub_sim_bridge.names import Key, Topic
 from icub_sim_bridge.names import Node as Names
-from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.node_main import declare, guarded, spin
 from icub_sim_bridge.status import make_status
 
 from ..language import dictionary
@@ -17,14 +17,18 @@ class CommandParserNode(Node):
 
     def __init__(self):
         super().__init__(Names.PARSER)
-        name = self.declare_parameter('dictionary', '9x9').value
-        path = self.declare_parameter('dictionary_file', '').value
+        name = declare(self, 'dictionary', '9x9', 'dictionary of the commands (9x9 or 3x3, or one your file adds)',
+                       read_only=True)
+        path = declare(self, 'dictionary_file', '', "'' = the bundled dictionary; or your own YAML", read_only=True)
         # A bad dictionary stops the node at start-up with the loader's message.
         self.parser = CommandParser(dictionary.load(name, path or None))
         self.semantic_pub = self.create_publisher(Float32MultiArray, Topic.SEMANTIC_COMMAND, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
-        self.create_subscription(String, Topic.COMMAND, self.on_command, 10)
-        self.get_logger().info(f'parsing /command with the {name} dictionary')
+        sub = self.create_subscription(String, Topic.COMMAND, guarded(self, self.on_command, self.report_error), 10)
+        self.get_logger().info(f'parsing {sub.topic_name} with the {name} dictionary')
+
+    def report_error(self, message: str) -> None:
+        self.status_pub.publish(make_status(self.get_name(), False, message))
 
     def on_command(self, msg: String) -> None:
         result = self.parser.parse(msg.data)

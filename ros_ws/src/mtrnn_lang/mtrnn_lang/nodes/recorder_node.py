@@ -1,11 +1,18 @@
 """recorder node: record what runs on the graph into a rosbag2 (MCAP) bag, atomically.
 
 Subscribes to /command, /semantic_command, /command_status, /joint_states,
-/tracker/target, /tracker/fixated, /clock and every /objects/<name>/pose, and
-writes each message as it arrives, stamped with the time it was received. The
-bag appears at ``<out>/<name>`` only when the node stops (Ctrl-C, or after
-``duration`` seconds), so a bag is complete or absent. A user records their own
-demonstrations this way, e.g. while guiding the simulated arm.
+/joint_trajectory, /tracker/target, /tracker/fixated, /tracker/object, /clock
+and every /objects/<name>/pose (under the node's namespace), and writes each
+message as it arrives, stamped with the node's clock (simulated time with
+``use_sim_time``). The bag appears at ``<out>/<name>`` only when the node stops
+(Ctrl-C, or after ``duration`` wall seconds), so a bag is complete or absent.
+
+Such a bag is training data: `mtrnn-lang dataset info DIR` and `mtrnn-lang
+train --data DIR` read a folder of them, each command in a bag one sequence
+(verb and noun from its /semantic_command, the 100 steps from the first
+/joint_trajectory after it). So a user records demonstrations from the live
+graph from any source of /joint_trajectory: a teleoperation node, the teacher,
+the network itself.
 """
 from __future__ import annotations
 
@@ -15,20 +22,22 @@ from pathlib import Path
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped, PoseStamped
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, Float32MultiArray, String
+from trajectory_msgs.msg import JointTrajectory
 
 from icub_sim_bridge.names import Topic
-from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.node_main import declare, guarded, spin
 from icub_sim_bridge.objects import NAMES
 
 from ..demos.bags import BagWriter
 
 TOPICS = {
     Topic.COMMAND: String, Topic.SEMANTIC_COMMAND: Float32MultiArray, Topic.COMMAND_STATUS: DiagnosticStatus,
-    Topic.JOINT_STATES: JointState, Topic.TRACKER_TARGET: PointStamped, Topic.TRACKER_FIXATED: Bool,
-    Topic.CLOCK: Clock,
+    Topic.JOINT_STATES: JointState, Topic.JOINT_TRAJECTORY: JointTrajectory, Topic.TRACKER_TARGET: PointStamped,
+    Topic.TRACKER_FIXATED: Bool, Topic.CLOCK: Clock,
 }
 
 
@@ -37,23 +46,31 @@ class RecorderNode(Node):
 
     def __init__(self):
         super().__init__('recorder')
-        out = Path(self.declare_parameter('out', 'recordings').value)
-        name = self.declare_parameter('name', '').value or time.strftime('demo_%Y%m%d_%H%M%S')
-        self.duration = self.declare_parameter('duration', 0.0).value  # s; 0 = until stopped
-        objects = self.declare_parameter('objects', list(NAMES)).value
+        out = Path(declare(self, 'out', 'recordings', 'folder the bag goes to', read_only=True))
+        name = declare(self, 'name', '', "the bag's name; '' = demo_DATE_TIME", read_only=True) \
+            or time.strftime('demo_%Y%m%d_%H%M%S')
+        self.duration = declare(self, 'duration', 0.0, 'wall seconds to record; 0 = until stopped',
+                                read_only=True, low=0.0)
+        objects = declare(self, 'objects', list(NAMES), 'objects whose poses are recorded', read_only=True)
         self.writer = BagWriter(out / name, metadata={'recorded_by': 'recorder node'})
         self.count = 0
         topics = dict(TOPICS)
         topics.update({Topic.object_pose(n): PoseStamped for n in objects})
         for topic, msgtype in topics.items():
-            self.create_subscription(msgtype, topic, lambda msg, t=topic: self.on_message(t, msg), 50)
+            resolved = self.resolve_topic_name(topic)
+            self.create_subscription(msgtype, topic, guarded(self, lambda msg, t=resolved: self.on_message(t, msg)),
+                                     50)
+        latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        tracking = self.resolve_topic_name(Topic.TRACKER_OBJECT)
+        self.create_subscription(String, Topic.TRACKER_OBJECT,
+                                 guarded(self, lambda msg: self.on_message(tracking, msg)), latched)
         self.started = time.monotonic()
         if self.duration > 0:
             self.create_timer(0.1, self.check_duration)
-        self.get_logger().info(f'recording {len(topics)} topics to {out / name}')
+        self.get_logger().info(f'recording {len(topics) + 1} topics to {out / name}')
 
     def on_message(self, topic: str, msg) -> None:
-        self.writer.write_msg(topic, msg, time.time_ns())
+        self.writer.write_msg(topic, msg, self.get_clock().now().nanoseconds)
         self.count += 1
 
     def check_duration(self) -> None:

@@ -19,7 +19,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from icub_sim_bridge.names import Key, Topic
-from icub_sim_bridge.node_main import spin
+from icub_sim_bridge.node_main import declare, guarded, spin
 from icub_sim_bridge.status import make_status
 
 from ..language import dictionary, speech
@@ -41,25 +41,27 @@ class SpeechNode(Node):
 
     def __init__(self):
         super().__init__('speech')
-        name = self.declare_parameter('dictionary', '9x9').value
-        path = self.declare_parameter('dictionary_file', '').value
-        threshold = float(self.declare_parameter('confidence_threshold', speech.DEFAULT_THRESHOLD).value)
-        if not 0.0 <= threshold <= 1.0:
-            raise ValueError(f'confidence_threshold {threshold} must lie in [0, 1]')
+        name = declare(self, 'dictionary', '9x9', 'dictionary whose commands are recognised', read_only=True)
+        path = declare(self, 'dictionary_file', '', "'' = the bundled dictionary; or your own YAML", read_only=True)
+        threshold = float(declare(self, 'confidence_threshold', speech.DEFAULT_THRESHOLD,
+                                  'publish only recognitions at least this confident', read_only=True,
+                                  low=0.0, high=1.0))
         self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold)
         self.command_pub = self.create_publisher(String, Topic.COMMAND, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
-        self.create_subscription(String, '~/wav', lambda msg: self.recognise_file(msg.data), 10)
+        self.create_subscription(String, '~/wav', guarded(self, lambda msg: self.recognise_file(msg.data),
+                                                          self._reject), 10)
         self._lock = threading.Lock()
-        wav = self.declare_parameter('wav_file', '').value
+        wav = declare(self, 'wav_file', '', 'a WAV file to recognise, now and whenever this is set')
         self.add_post_set_parameters_callback(self._on_parameters)
         self.get_logger().info(f'listening for the {name} dictionary (confidence threshold {threshold:.2f}); '
                                f'WAV paths on {self.resolve_topic_name("~/wav")} or parameter wav_file')
         if wav:
             self.recognise_file(wav)
         self._capture = None
-        if self.declare_parameter('microphone', False).value:
-            self._start_microphone(self.declare_parameter('capture_command', CAPTURE).value)
+        if declare(self, 'microphone', False, 'listen continuously through capture_command', read_only=True):
+            self._start_microphone(declare(self, 'capture_command', CAPTURE, 'command that writes 16 kHz mono '
+                                           's16le audio to its standard output', read_only=True))
 
     def _on_parameters(self, params) -> None:
         for p in params:
