@@ -71,6 +71,7 @@ class Action:
     frames: list = field(default_factory=list)
     settle: int | None = None          # ticks left before judging, once the action is done
     moving: bool = False               # a trajectory arrived since the command
+    awaited: bool = False              # at real_time_factor 0: the first point was waited for
 
 
 class BridgeNode(Node):
@@ -292,17 +293,25 @@ class BridgeNode(Node):
 
     def waiting_for_trajectory(self) -> bool:
         """Lockstep at real_time_factor 0: hold the step while an action's trajectory has no point due
-        by the end of it (its controller has not sent it yet), for at most lockstep_timeout wall seconds."""
+        by the end of it (its controller has not sent it yet), and once the tracker has fixated the
+        action's object, for its first point; at most lockstep_timeout wall seconds each time."""
         act = self.action
-        if self.rtf > 0 or act is None or not act.moving or act.settle is not None \
-                or self.follower.last_due >= self.sim.time + self.dt - 1e-9:
-            self._waiting_since = None
-            return False
+        if self.rtf > 0 or act is None or act.settle is not None:
+            return self._stop_waiting()
+        if act.moving:
+            if self.follower.last_due >= self.sim.time + self.dt - 1e-9:
+                return self._stop_waiting()
+        elif act.awaited or not (self.tracker.last.fixated and self.tracker.target == act.noun):
+            return self._stop_waiting()
         now = time.monotonic()
         if self._waiting_since is None:
             self._waiting_since = now
         if now - self._waiting_since < self.lockstep_timeout:
             return True
+        act.awaited = True     # nothing came: no controller is acting on it, go on at full speed
+        return self._stop_waiting()
+
+    def _stop_waiting(self) -> bool:
         self._waiting_since = None
         return False
 
@@ -333,8 +342,9 @@ class BridgeNode(Node):
         return Time(sec=int(t), nanosec=int(round((t - int(t)) * 1e9)) % 1_000_000_000)
 
     def publish_state(self) -> None:
+        """Joint states and object poses at the current time, then /clock: a node whose timer fires on the
+        new time already has the state of that time."""
         stamp = self.stamp()
-        self.clock_pub.publish(Clock(clock=stamp))
         q, qd = self.sim.joint_state()
         self.joint_pub.publish(JointState(header=Header(stamp=stamp), name=list(MOTOR_JOINTS),
                                           position=q.tolist(), velocity=qd.tolist()))
@@ -345,6 +355,7 @@ class BridgeNode(Node):
                 pose=Pose(position=Point(x=float(pos[0]), y=float(pos[1]), z=float(pos[2])),
                           orientation=Quaternion(x=float(orn[0]), y=float(orn[1]), z=float(orn[2]),
                                                  w=float(orn[3])))))
+        self.clock_pub.publish(Clock(clock=stamp))
 
     def destroy_node(self):
         self.sim.close()

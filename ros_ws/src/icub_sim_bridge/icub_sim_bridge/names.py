@@ -62,6 +62,7 @@ class Key:
     VERB = 'verb'                  # parser, controller: the verb's value, e.g. '0.8'
     NOUN = 'noun'
     VERB_WORD = 'verb_word'        # parser, bridge: the verb as a word, e.g. 'lift'
+    LISTENERS = 'listeners'        # parser: how many nodes /semantic_command reaches (0: no controller yet)
     NOUN_WORD = 'noun_word'
     ACTION = 'action'              # controller: ACTION_DONE or ACTION_FAILED
     ACHIEVED = 'achieved'          # bridge's verdict: 'true' or 'false'

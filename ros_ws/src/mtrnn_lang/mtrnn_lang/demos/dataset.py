@@ -1,5 +1,10 @@
 """The dataset: demonstration bags -> float32 arrays (N, 100, 43) in [0, 1], and back.
 
+Two kinds of folder hold demonstrations: a `mtrnn-lang record` output (one bag
+per demonstration under bags/, and manifest.jsonl), or a folder of bags that
+the recorder node wrote on a live graph, where each command in a bag is one
+sequence (``recorded_rows``).
+
 One sequence is 100 steps of the 43-number layout (som_codec.layout): verb and
 noun values of the chosen dictionary, then the 41 joints normalised by their
 limits (and clipped to them: contact can push a finger slightly past its stop).
@@ -63,12 +68,83 @@ class Dataset:
         return denormalise(self.steps.astype(np.float64))
 
 
-def _rows(folder: Path) -> list[dict]:
+def _rows(folder: Path, d: Dictionary, skipped: list) -> list[dict]:
     manifest = folder / MANIFEST
     if manifest.exists():
         return [json.loads(line) for line in manifest.read_text().splitlines() if line.strip()]
-    from .recording import write_manifest
-    return write_manifest(folder)
+    if (folder / 'bags').is_dir():
+        from .recording import write_manifest
+        return write_manifest(folder)
+    rows = []
+    for bag in sorted(p for p in folder.iterdir() if (p / 'metadata.yaml').exists()):
+        try:
+            found, problems = recorded_rows(bag, d)
+        except Exception as exc:  # noqa: BLE001 - any unreadable bag is reported and skipped
+            found, problems = [], [str(exc)]
+        rows += [{**row, 'bag': bag.name} for row in found]
+        skipped += [(str(bag), why) for why in problems]
+    return rows
+
+
+def recorded_rows(path: Path, d: Dictionary) -> tuple[list[dict], list[str]]:
+    """The sequences in a bag the recorder node wrote: one per /semantic_command that an action followed.
+
+    Verb and noun come from the command's values (the dictionary's nearest words); the 100 steps start
+    at the joint state on which the first /joint_trajectory after the command was made; the location
+    is the named object's nearest table location; achieved is the bridge's verdict, if it came.
+    Returns (rows with their 'joints' (100, 41)), and why any command of the bag gave no sequence.
+    """
+    from icub_sim_bridge import objects
+    from icub_sim_bridge.joints import MOTOR_JOINTS
+    from icub_sim_bridge.names import Key
+
+    from .bags import read_bag
+    commands, states, trajectories, poses, verdicts = [], [], [], {}, []
+    for topic, stamp, msg in read_bag(path):
+        if Topic.matches(topic, Topic.SEMANTIC_COMMAND):
+            commands.append((stamp, list(msg.data)))
+        elif Topic.matches(topic, Topic.JOINT_STATES):
+            index = {n: i for i, n in enumerate(msg.name)}
+            if all(n in index for n in MOTOR_JOINTS):
+                states.append((stamp, [msg.position[index[n]] for n in MOTOR_JOINTS]))
+        elif Topic.matches(topic, Topic.JOINT_TRAJECTORY):
+            trajectories.append(stamp)
+        elif topic.endswith('/pose') and '/objects/' in topic:
+            poses.setdefault(topic.split('/')[-2], []).append((stamp, msg.pose.position))
+        elif Topic.matches(topic, Topic.COMMAND_STATUS):
+            values = {kv.key: kv.value for kv in msg.values}
+            if Key.ACHIEVED in values:
+                verdicts.append((stamp, values))
+    if not commands:
+        return [], [f'no {Topic.root(Topic.SEMANTIC_COMMAND)} in this bag: record the graph while a command is given']
+    rows, problems = [], []
+    ends = [c[0] for c in commands[1:]] + [float('inf')]
+    for (start, data), end in zip(commands, ends):
+        if len(data) != 2:
+            problems.append(f'command {data} at {start * 1e-9:.2f} s is not [verb, noun]')
+            continue
+        verb, noun = d.verb_word(data[0]), d.noun_word(data[1])
+        if abs(d.verbs[verb] - data[0]) > 0.05 or abs(d.nouns[noun] - data[1]) > 0.05:
+            problems.append(f'command {data} at {start * 1e-9:.2f} s is not a combination of the {d.name} dictionary')
+            continue
+        first = next((t for t in trajectories if start <= t < end), None)
+        if first is None:
+            problems.append(f'{verb} {noun} at {start * 1e-9:.2f} s: no {Topic.root(Topic.JOINT_TRAJECTORY)} '
+                            'followed it (nothing acted)')
+            continue
+        at = max((i for i, (t, _) in enumerate(states) if t <= first), default=0)
+        joints = [q for _, q in states[at:at + STEPS]]
+        if len(joints) < STEPS:
+            problems.append(f'{verb} {noun} at {start * 1e-9:.2f} s: {len(joints)} joint states after it, '
+                            f'need {STEPS} (stopped too early?)')
+            continue
+        where = next((p for t, p in poses.get(noun, []) if t >= start), None)
+        location = 0 if where is None else int(np.argmin([np.hypot(where.x - x, where.y - y)
+                                                          for x, y in objects.LOCATIONS]))
+        verdict = next((v for t, v in verdicts if start <= t < end and v.get(Key.NOUN_WORD) == noun), {})
+        rows.append({'verb': verb, 'noun': noun, 'location': location, 'achieved': verdict.get(Key.ACHIEVED) == 'true',
+                     'effect': verdict.get(Key.EFFECT, ''), 'joints': np.asarray(joints, dtype=np.float64)})
+    return rows, problems
 
 
 def read_joint_states(path: Path) -> np.ndarray:
@@ -89,7 +165,7 @@ def read_joint_states(path: Path) -> np.ndarray:
 
 
 def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool = False) -> Dataset:
-    """Every usable demonstration under ``folder`` (a `mtrnn-lang record` output)."""
+    """Every usable demonstration under ``folder``: a `mtrnn-lang record` output, or recorder node bags."""
     from som_codec.layout import normalise
 
     from ..language import dictionary as dictionaries
@@ -98,12 +174,16 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
         raise FileNotFoundError(f'{folder}: no such dataset folder; record one with `mtrnn-lang record --out {folder}`')
     d = dictionary or dictionaries.load('9x9')
     steps, keep, skipped = [], [], []
-    for row in _rows(folder):
+    rows = _rows(folder, d, skipped)
+    if not quiet:
+        for bag, why in skipped:
+            print(f'skipping {bag}: {why}', file=sys.stderr)
+    for row in rows:
         path = folder / row['bag']
         if row['verb'] not in d.verbs or row['noun'] not in d.nouns:
             continue  # not a combination of this dictionary (e.g. 3x3 from the 9x9 recording)
         try:
-            joints = read_joint_states(path)
+            joints = row['joints'] if 'joints' in row else read_joint_states(path)
         except Exception as exc:  # noqa: BLE001 - any unreadable bag is reported and skipped
             skipped.append((str(path), str(exc)))
             if not quiet:

@@ -4,11 +4,11 @@ A command is two finite numbers within the dictionary's verb and noun values;
 anything else gets an ERROR status saying why and starts nothing. On a command
 it waits until the tracker follows the command's object (/tracker/object) and
 has fixated it since (/tracker/fixated; ERROR with action=failed after
-``fixation_timeout`` s), takes the current joint state as the first step, then
-runs one network step per 50 ms of the node's clock (simulated time, /clock,
-with ``use_sim_time``) and publishes the decoded torso and arm targets on
-/joint_trajectory, each point due 50 ms after it arrives (the head
-stays with the tracker). A command that arrives while it acts is rejected as
+``fixation_timeout`` s of the node's clock, simulated time with
+``use_sim_time``), takes the next joint state as the first step, then runs one
+network step per joint state (per 50 ms of simulated time) and publishes the
+decoded torso and arm targets on /joint_trajectory, each point due at the end
+of the simulator's next tick (the head stays with the tracker). A command that arrives while it acts is rejected as
 busy; an OK status with action=done says when it is done (the bridge then
 judges the verb's effect). ``checkpoint`` '' is the network shipped with the
 package.
@@ -56,8 +56,10 @@ class ControllerNode(Node):
         self.command = None
         self.waited = 0.0
         self.joints = None
-        self.fixated = False
+        self.joints_stamp = 0
+        self.start = 0                 # ns: the simulator's time of the joint state the action started from
         self.tracking = ''
+        self.fixation_seen = False
         self.period = STEP_SECONDS
         self.traj_pub = self.create_publisher(JointTrajectory, Topic.JOINT_TRAJECTORY, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
@@ -108,8 +110,8 @@ class ControllerNode(Node):
                         'command rejected', data)
             return
         self.command = (float(data[0]), float(data[1]))
-        self.fixated = False
         self.waited = 0.0
+        self.fixation_seen = False
         self.state = 'fixating'
 
     def invalid(self, data) -> str:
@@ -128,38 +130,47 @@ class ControllerNode(Node):
         index = {n: i for i, n in enumerate(msg.name)}
         if all(n in index for n in MOTOR_JOINTS):
             self.joints = np.array([msg.position[index[n]] for n in MOTOR_JOINTS])
+            self.joints_stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+            if self.state == 'fixating' and self.fixation_seen:
+                # The action starts from the first joint state after the tracker fixated the command's
+                # object: the same state at any speed of the simulation.
+                self.controller.start(np.concatenate([self.command, self.joints]))
+                self.start = self.joints_stamp
+                self.state = 'acting'
+            if self.state == 'acting':
+                self.act()              # one network step per joint state: per 50 ms of simulated time
 
     def on_tracking(self, msg: String) -> None:
         self.tracking = msg.data
-        self.fixated = False           # a fixation counts only once it is of this object
+        self.fixation_seen = False
 
     def on_fixated(self, msg: Bool) -> None:
-        self.fixated = msg.data
+        if self.state == 'fixating' and msg.data and self.tracking == self.dictionary.noun_word(self.command[1]):
+            self.fixation_seen = True
 
     # -- loop ------------------------------------------------------------------------------------
     def tick(self) -> None:
+        """The fixation timeout, on the node's clock (simulated time with use_sim_time)."""
         if self.state == 'fixating':
             self.waited += self.period
-            noun = self.dictionary.noun_word(self.command[1])
-            if self.fixated and self.tracking == noun and self.joints is not None:
-                self.controller.start(np.concatenate([self.command, self.joints]))
-                self.state = 'acting'
-                self.act()
-            elif self.waited > self.timeout:
+            if self.waited > self.timeout:
                 self.state = 'idle'
+                noun = self.dictionary.noun_word(self.command[1])
                 self.report(False, f'the tracker did not fixate the {noun} within {self.timeout:g} s')
-        elif self.state == 'acting':
-            self.act()
 
     def act(self) -> None:
-        """One network step, published as a trajectory point due one step from now.
+        """One network step, published as a trajectory point on the simulator's time line.
 
-        The header's stamp is zero, "start when received", as joint_trajectory_controller reads it:
-        the bridge receives it within the step it was made in (and, at real_time_factor 0, waits for it).
+        The header's stamp is the time of the joint state the action started from (t0); step k, made on
+        the joint state of t0 + (k - 1) x 50 ms, is due at t0 + k x 50 ms: the end of the simulator's next
+        tick, which at real_time_factor 0 waits for it.
         """
         targets = self.controller.step(self.joints)
-        self.traj_pub.publish(JointTrajectory(joint_names=list(layout.MOTOR), points=[JointTrajectoryPoint(
-            positions=targets.tolist(), time_from_start=Duration(nanosec=int(round(self.period * 1e9))))]))
+        due = self.controller.t * self.period
+        msg = JointTrajectory(joint_names=list(layout.MOTOR), points=[JointTrajectoryPoint(
+            positions=targets.tolist(), time_from_start=Duration(sec=int(due), nanosec=int(round(due % 1 * 1e9))))])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.start, 10 ** 9)
+        self.traj_pub.publish(msg)
         if self.controller.t >= STEPS - 1:
             self.state = 'idle'
             self.report(True, f'done: {STEPS} steps generated')

@@ -33,16 +33,19 @@ class CommandParserNode(Node):
     def on_command(self, msg: String) -> None:
         result = self.parser.parse(msg.data)
         text = result.text.encode('unicode_escape').decode('ascii')  # printable in logs and values
+        # How many nodes (controllers) the semantic command reaches: 0 while a new one is still being discovered.
+        listeners = self.semantic_pub.get_subscription_count()
         if not result.accepted:
             self.get_logger().warning(f'rejected {text!r}: {result.message}')
-            self.status_pub.publish(make_status(self.get_name(), False, result.message, **{Key.TEXT: text}))
+            self.status_pub.publish(make_status(self.get_name(), False, result.message,
+                                                **{Key.TEXT: text, Key.LISTENERS: listeners}))
             return
         self.semantic_pub.publish(Float32MultiArray(
             layout=_LAYOUT, data=[result.verb, result.noun]))
         self.status_pub.publish(make_status(
             self.get_name(), True, result.message, **{
                 Key.TEXT: text, Key.VERB: f'{result.verb:.1f}', Key.NOUN: f'{result.noun:.1f}',
-                Key.VERB_WORD: result.verb_word, Key.NOUN_WORD: result.noun_word}))
+                Key.VERB_WORD: result.verb_word, Key.NOUN_WORD: result.noun_word, Key.LISTENERS: listeners}))
 
 
 _LAYOUT = Float32MultiArray().layout
