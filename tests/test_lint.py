@@ -115,3 +115,15 @@ def test_the_package_root_holds_its_subpackages():
     root = SRC / 'mtrnn_lang' / 'mtrnn_lang'
     assert len(list(root.glob('*.py'))) <= 8
     assert {p.name for p in root.iterdir() if (p / '__init__.py').exists()} >= set(LAYERS)
+
+
+def test_each_package_xml_declares_the_ros_packages_its_modules_import():
+    import re
+    for pkg in PACKAGES:
+        xml = (SRC / pkg / 'package.xml').read_text()
+        declared = set(re.findall(r'<(?:exec_|build_|)depend>([^<]+)</', xml))
+        used = {m.split('.')[0] for path, name in modules() if name.startswith(pkg)
+                for m in imported(path, name) if is_ros(m)}
+        used |= {m.split('.')[0] for path, name in modules() if name.startswith(pkg)
+                 for m in imported(path, name) if m.split('.')[0] in PACKAGES and m.split('.')[0] != pkg}
+        assert used <= declared, f'{pkg}/package.xml lacks {sorted(used - declared)}'

@@ -115,3 +115,17 @@ def test_an_aborted_bag_leaves_nothing(tmp_path):
     assert [m.data for _, _, m in read_bag(tmp_path / 'b')] == ['lift ball']
     with pytest.raises(FileExistsError):
         BagWriter(tmp_path / 'b')
+
+
+def test_a_recorder_bag_without_a_command_is_named_and_skipped(tmp_path):
+    from mtrnn_lang.demos.bags import message
+
+    folder = tmp_path / 'recordings'
+    with BagWriter(folder / 'idle', metadata={'recorded_by': 'recorder node'}) as bag:
+        for i in range(5):
+            bag.write_msg('/joint_states', message('sensor_msgs/msg/JointState', name=['r_elbow'], position=[0.1]),
+                          i * 50_000_000)
+    ds = load(folder, quiet=True)
+    assert len(ds) == 0
+    assert ds.skipped == [(str(folder / 'idle'), 'no /semantic_command in this bag: record the graph while a command '
+                                                 'is given')]

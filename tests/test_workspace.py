@@ -22,3 +22,7 @@ def test_colcon_build_installs_the_three_packages(tmp_path):
         assert (share / 'ament_index' / 'resource_index' / 'packages' / pkg).exists()
         assert (share / pkg / 'package.xml').exists()
     assert (tmp_path / 'install' / 'mtrnn_lang' / 'lib' / 'mtrnn_lang' / 'command_parser').exists()
+    # What a full ROS install needs: the CLI where the Dockerfile puts it on PATH, the launch file and the graph.
+    assert (tmp_path / 'install' / 'mtrnn_lang' / 'lib' / 'mtrnn_lang' / 'mtrnn-lang').exists()
+    share = tmp_path / 'install' / 'mtrnn_lang' / 'share' / 'mtrnn_lang'
+    assert (share / 'launch' / 'graph.launch.py').exists() and (share / 'config' / 'graph.yaml').exists()

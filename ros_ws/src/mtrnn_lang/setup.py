@@ -12,6 +12,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', ['mtrnn_lang/config/graph.yaml']),
+        (f'share/{PACKAGE}/launch', ['launch/graph.launch.py']),
     ],
     install_requires=['setuptools', 'numpy', 'PyYAML', 'rosbags', 'mcap', 'tqdm', 'matplotlib', 'som_codec',
                       'icub_sim_bridge', 'pocketsphinx'],

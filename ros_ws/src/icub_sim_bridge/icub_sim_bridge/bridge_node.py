@@ -11,11 +11,13 @@ being judged. Services: ~/reset (scene from the object, location and seed
 parameters), ~/pause (SetBool) and ~/step (one control tick while paused).
 
 It steps on a steady clock, ``real_time_factor`` simulated seconds per wall
-second, and publishes /clock: the other nodes run on that simulated time
-(``use_sim_time``). At ``real_time_factor`` 0 (as fast as possible) it waits,
-while a trajectory is being followed for an action, for each next point before
-it steps past it (at most ``lockstep_timeout`` wall seconds), so a controller
-that steps on /clock gives the same action at any speed.
+second (0: as fast as possible), and publishes /clock: the other nodes run on
+that simulated time (``use_sim_time``). With ``lockstep`` (the default), while
+an action is performed it waits for each next trajectory point before it steps
+past that point's time, and once the tracker has fixated the action's object
+for the first point (at most ``lockstep_timeout`` wall seconds each time): so a
+controller that steps on the simulator's time gives the same action at any
+speed and however busy the machine is.
 
 It also judges actions in physics: from an accepted command (the parser's OK
 status, with verb_word and noun_word) until a node reports the action done (an
@@ -69,7 +71,7 @@ class Action:
     trace: Trace
     started: float                     # simulation time
     frames: list = field(default_factory=list)
-    settle: int | None = None          # ticks left before judging, once the action is done
+    judge_at: float | None = None      # simulation time of the verdict, once the action is done
     moving: bool = False               # a trajectory arrived since the command
     awaited: bool = False              # at real_time_factor 0: the first point was waited for
 
@@ -102,8 +104,10 @@ class BridgeNode(Node):
         self.action_timeout = p('action_timeout', 30.0, 'simulated seconds after which an action that no node '
                                                         'reported done is dropped unjudged', read_only=True,
                                 low=0.0)
-        self.lockstep_timeout = p('lockstep_timeout', 1.0, 'at real_time_factor 0: wall seconds to wait for a '
-                                                           "trajectory's next point", read_only=True, low=0.0)
+        self.lockstep = p('lockstep', True, "while an action is performed, wait for the trajectory's next point "
+                                            'before stepping past its time', read_only=True)
+        self.lockstep_timeout = p('lockstep_timeout', 1.0, "wall seconds to wait for a trajectory's next point",
+                                  read_only=True, low=0.0)
         self.action: Action | None = None
         self._validate()
         self.sim = ICubSim(SimConfig(gui=gui, visual=visual))
@@ -234,8 +238,10 @@ class BridgeNode(Node):
             return
         values = status_values(msg)
         if msg.level == DiagnosticStatus.OK and values.get(Key.ACTION) == ACTION_DONE:
-            if self.action is not None and self.action.settle is None:
-                self.action.settle = self.settle_ticks
+            if self.action is not None and self.action.judge_at is None:
+                # settle_ticks after the trajectory's last point: the same time, whenever this status came
+                end = max(self.follower.last_due, self.action.started)
+                self.action.judge_at = end + self.settle_ticks * self.dt
             return
         if values.get(Key.ACTION) == ACTION_FAILED:
             self.action = None
@@ -262,14 +268,13 @@ class BridgeNode(Node):
         observe(self.sim, act.trace, act.noun, act.side)
         if self.snapshot_dir and self.sim.ticks % self.frame_every == 0:
             act.frames.append(self.sim.snapshot(320, 240, **VIEW))
-        if act.settle is None:
+        if act.judge_at is None:
             if self.sim.time - act.started > self.action_timeout:
                 self.get_logger().info(f'{act.verb} {act.noun}: no node reported the action done within '
                                        f'{self.action_timeout:g} s; not judged')
                 self.action = None
             return
-        if act.settle > 0:
-            act.settle -= 1
+        if self.sim.time < act.judge_at - 1e-9:
             return
         self.action = None
         ok, why = judge(self.sim, act.verb, act.noun, act.side, act.trace)
@@ -292,11 +297,11 @@ class BridgeNode(Node):
         self.advance()
 
     def waiting_for_trajectory(self) -> bool:
-        """Lockstep at real_time_factor 0: hold the step while an action's trajectory has no point due
-        by the end of it (its controller has not sent it yet), and once the tracker has fixated the
-        action's object, for its first point; at most lockstep_timeout wall seconds each time."""
+        """Lockstep: hold the step while an action's trajectory has no point due by the end of it (its
+        controller has not sent it yet), and once the tracker has fixated the action's object, for its
+        first point; at most lockstep_timeout wall seconds each time."""
         act = self.action
-        if self.rtf > 0 or act is None or act.settle is not None:
+        if not self.lockstep or act is None or act.judge_at is not None:
             return self._stop_waiting()
         if act.moving:
             if self.follower.last_due >= self.sim.time + self.dt - 1e-9:

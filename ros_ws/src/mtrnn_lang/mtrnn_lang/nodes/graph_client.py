@@ -92,8 +92,13 @@ class CommandClient:
             return 1
         print(f'accepted {text!r}: verb {values[Key.VERB]} ({values[Key.VERB_WORD]}), '
               f'noun {values[Key.NOUN]} ({values[Key.NOUN_WORD]})', flush=True)
-        if action_timeout <= 0 or self.node.count_subscribers(Topic.SEMANTIC_COMMAND) == 0:
+        if action_timeout <= 0 or not spin_until(self.node, lambda: Node.CONTROLLER in self.node.get_node_names(), 3.0):
             return 0
+        # The parser says how many nodes its semantic command reached; one of them is to be the controller.
+        if int(values.get(Key.LISTENERS, '0')) == 0:
+            print('no node received the semantic command: the controller is not yet known to the parser '
+                  '(a graph just started takes a few seconds); send it again')
+            return 2
         return self._follow(self.replies.index(answer), action_timeout)
 
     def _follow(self, since: int, timeout: float) -> int:
