@@ -17,8 +17,8 @@ from pathlib import Path
 
 from .. import SHIPPED_CHECKPOINT as SHIPPED
 
-# The shipped network (set 1 held out) lifts the ball at locations 0 and 4 of 6 in physics; at 4
-# with the larger margin (7.2 cm in physics, 7.1 cm in each of two runs of the graph; 5 cm needed).
+# The shipped network (set 1 held out) lifts the ball at locations 0 and 4 of 6 in physics (`evaluate
+# --physics`: 6.4 and 5.9 cm; 5 cm needed); the graph at location 4 raises it 6.5 cm at any real_time_factor.
 DEMO_LOCATION = 4
 
 
