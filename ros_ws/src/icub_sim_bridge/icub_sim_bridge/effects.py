@@ -74,6 +74,11 @@ def observe(sim, trace: Trace, noun: str, side: str) -> None:
     trace.hand_gap.append(sim.hand_gap(noun, side))
 
 
+def criteria(trace: Trace) -> dict[str, bool]:
+    """Which of the nine verbs' criteria the traced action met (a row of the confusion matrix)."""
+    return {verb: bool(achieved(verb, trace)[0]) for verb in VERBS}
+
+
 def judge(sim, verb: str, noun: str, side: str, trace: Trace) -> tuple[bool, str]:
     """At the end of an action: note whether ``side``'s hand holds ``noun``, then ``achieved``."""
     trace.held = sim.held_object(side) == noun

@@ -38,11 +38,12 @@ MODALITIES = tuple(layout.MODALITIES)   # ('language', 'vision', 'motor')
 class Codec:
     """Encode 43-number steps (normalised) into IO codes and back."""
 
-    def __init__(self, soms: dict[str, SOM]):
+    def __init__(self, soms: dict[str, SOM], meta: dict | None = None):
         missing = [m for m in MODALITIES if m not in soms]
         if missing:
             raise ValueError(f'codec needs a SOM for {missing}')
         self.soms = soms
+        self.meta = dict(meta or {})   # what the maps were fitted on (JSON), e.g. the held-out combinations
         self.groups: dict[str, slice] = {}
         start = 0
         for m in MODALITIES:
@@ -94,7 +95,8 @@ class Codec:
         return arrays
 
     def save(self, path: str | Path) -> None:
-        save_npz(path, {'format_version': np.array(1), **self.arrays()})
+        import json
+        save_npz(path, {'format_version': np.array(1), 'meta_json': np.array(json.dumps(self.meta)), **self.arrays()})
 
     @classmethod
     def load(cls, path: str | Path) -> 'Codec':
@@ -104,4 +106,5 @@ class Codec:
             want = layout.MODALITIES[m].stop - layout.MODALITIES[m].start
             if soms[m].dim != want:
                 raise SomFileError(f'{path}: the {m} SOM has {soms[m].dim} inputs, the 43-number layout gives {want}')
-        return cls(soms)
+        import json
+        return cls(soms, json.loads(str(arrays['meta_json'])) if 'meta_json' in arrays else {})

@@ -6,7 +6,11 @@ demonstration, in normalised units over the 41 joints: all steps and per 20
 steps. Saves plots of generated against demonstrated trajectories in RUN/eval.
 With --physics the network also acts in the simulator: every held-out (or
 every) combination at each of the six locations, scored by the verb success
-criteria, with success rates per verb and per noun.
+criteria, with success rates per verb, noun and location for the trained and
+the held-out combinations apart, and a confusion matrix: each action scored
+against all nine verbs' criteria (RUN/eval/confusion_GROUP.png). --json FILE
+writes all of it: per group (trained, held_out) achieved and total, per verb,
+noun and location, the confusion matrix, and the RMS table.
 """
 from __future__ import annotations
 
@@ -21,6 +25,8 @@ def add_arguments(parser):
                         help='also perform these combinations in the simulator at every location (default: none)')
     parser.add_argument('--decode', choices=['mean', 'loglinear'], default=None,
                         help='how network outputs are decoded through the SOMs (default: loglinear, as the controller)')
+    parser.add_argument('--json', type=Path, metavar='FILE',
+                        help='write the results (physics per group, confusion matrices, RMS) to FILE')
 
 
 def run(args) -> int:
@@ -45,6 +51,7 @@ def run(args) -> int:
     if getattr(model.config, 'command_every_step', False):
         print('the command is an input at every step (command_every_step); the paper gives it at the first step only')
     results = {}
+    groups = {'held_out': te, 'trained': tr}
     for name, part in (('held-out', te), ('trained', tr)):
         if not len(part):
             continue
@@ -60,24 +67,47 @@ def run(args) -> int:
     out = args.run / 'eval'
     out.mkdir(exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))
+    report = {'run': str(args.run), 'epoch': state['epoch'], 'holdout': info['holdout'],
+              'rms': {k.replace('-', '_'): v for k, v in results.items()}, 'physics': {}}
     if args.physics != 'none':
-        physics_report(args.run / CHECKPOINT, te if args.physics == 'held-out' else ds, d, out / 'physics.json')
+        wanted = ('held_out',) if args.physics == 'held-out' else ('held_out', 'trained')
+        outcomes = []
+        for name in wanted:
+            if len(groups[name]):
+                found = physics_report(args.run / CHECKPOINT, groups[name], d, name, out)
+                report['physics'][name] = found[0]
+                outcomes += found[1]
+        (out / 'physics.json').write_text(json.dumps(outcomes, indent=2))
     plot_sequences(model, codec, te if len(te) else tr, out / 'trajectories.png', method)
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(report, indent=1) + '\n')
+        print(f'results in {args.json}')
     print(f'plots and numbers in {out}')
     return 0
 
 
-def physics_report(checkpoint, part, d, path) -> None:
-    from ..control.physics import success_rates, tally
+def physics_report(checkpoint, part, d, name: str, out: Path) -> tuple[dict, list[dict]]:
+    """Perform ``part``'s combinations at every location; print and plot the group's summary."""
+    from ..control.physics import success_rates, summary
+    from ..experiments import plots
     pairs = sorted(set(zip(part.verbs, part.nouns)))
-    print(f'performing {len(pairs)} combinations at 6 locations in the simulator ...')
-    outcomes = success_rates(checkpoint, pairs, d)
-    by = tally(outcomes)
-    total = sum(o.achieved for o in outcomes)
-    print(f'physics: {total}/{len(outcomes)} = {100 * total / len(outcomes):.1f}% achieved their verb\'s effect')
-    for key, groups in by.items():
-        print(f'  by {key}: ' + ', '.join(f'{k} {sum(v)}/{len(v)}' for k, v in sorted(groups.items())))
-    path.write_text(json.dumps([o.__dict__ for o in outcomes], indent=2))
+    print(f'{name}: performing {len(pairs)} combinations at 6 locations in the simulator ...')
+    outcomes = [o.__dict__ for o in success_rates(checkpoint, pairs, d)]
+    found = summary(outcomes)
+    print(f'{name} physics: {found["achieved"]}/{found["total"]} = {100 * found["achieved"] / found["total"]:.1f}% '
+          "achieved their verb's effect")
+    for key in ('verb', 'noun', 'location'):
+        print(f'  by {key}: ' + ', '.join(f'{k} {v["achieved"]}/{v["total"]}'
+                                          for k, v in sorted(found[f'by_{key}'].items())))
+    print(f'  confusion (commanded verb: how many met each verb\'s criterion), {name}:')
+    verbs = list(d.verbs)
+    print('    ' + ' ' * 12 + ''.join(f'{v[:7]:>8s}' for v in verbs))
+    for verb, row in found['confusion'].items():
+        print(f'    {verb:12s}' + ''.join(f'{row.get(v, 0):8d}' for v in verbs))
+    plots.confusion(found['confusion'], verbs, f'{name}: {found["achieved"]}/{found["total"]} achieved',
+                    out / f'confusion_{name}.png')
+    return found, outcomes
 
 
 def plot_sequences(model, codec, part, path, method: str, count: int = 3) -> None:

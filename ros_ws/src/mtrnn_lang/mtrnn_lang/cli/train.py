@@ -39,7 +39,7 @@ def run(args) -> int:
     from ..demos.dataset import load
     from ..language import dictionary
     from ..learning.checkpoint import CHECKPOINT, ship_checkpoint
-    from ..learning.recipe import fit, prepare, split_overrides
+    from ..learning.recipe import SplitMismatch, fit, prepare, split_of, split_overrides
 
     d = dictionary.load(args.dataset)
     pairs = holdout.resolve(args.holdout, d)
@@ -60,14 +60,25 @@ def run(args) -> int:
         training['optimizer'] = args.optimizer
     if args.stop_relative is not None:
         training['stop_relative'] = args.stop_relative
-    run = prepare(args.out, tr.steps, network, training)
+    split = split_of(pairs)
+    try:
+        run = prepare(args.out, tr.steps, network, training, split=split)
+        if not args.resume and (args.out / CHECKPOINT).exists():
+            print(f'note: {args.out / CHECKPOINT} exists; training starts again from epoch 0 (--resume continues it)')
+    except SplitMismatch as exc:
+        print(f'error: {exc}')
+        return 2
     mcfg, tcfg = run.network, run.train
     (args.out / 'run.json').write_text(json.dumps({
         'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
         'held_out_pairs': sorted(pairs), 'mtrnn': mcfg.as_dict(), 'train': tcfg.__dict__}, indent=2))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out; optimiser {tcfg.optimizer}')
-    history = fit(run, args.out, meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
+    try:
+        history = fit(run, args.out, meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
+    except SplitMismatch as exc:
+        print(f'error: {exc}')
+        return 2
     if history:
         seconds = history[-1].get('seconds')   # absent from checkpoints written before it was kept
         took = f' after {seconds:.0f} s ({seconds / 60:.1f} min) of training' if seconds is not None else ''

@@ -8,13 +8,13 @@ graph's real time. No rclpy.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from icub_sim_bridge import objects
 from icub_sim_bridge.demonstrator import TRACKER_EVERY, Demonstrator
-from icub_sim_bridge.effects import Trace, acting_side, judge, observe
+from icub_sim_bridge.effects import VERBS, Trace, acting_side, criteria, judge, observe
 from icub_sim_bridge.names import STEPS
 from icub_sim_bridge.simulator import ICubSim
 from som_codec import layout
@@ -32,6 +32,7 @@ class Outcome:
     location: int
     achieved: bool
     effect: str
+    criteria: dict = field(default_factory=dict)   # verb -> whether that verb's criterion held (all nine)
 
 
 def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrator, dictionary: Dictionary,
@@ -52,17 +53,38 @@ def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrato
         sim.step(1)
         observe(sim, trace, noun, side)
     ok, why = judge(sim, verb, noun, side, trace)
-    return Outcome(verb, noun, location, bool(ok), why)
+    return Outcome(verb, noun, location, bool(ok), why, criteria(trace))
 
 
-def tally(outcomes) -> dict[str, dict[str, list[bool]]]:
+def tally(outcomes, keys=('verb', 'noun')) -> dict[str, dict[str, list[bool]]]:
     """Outcomes (Outcome or its dict) grouped for success rates: {'verb': {verb: [achieved, ...]}, 'noun': ...}."""
-    by: dict[str, dict[str, list[bool]]] = {'verb': {}, 'noun': {}}
+    by: dict[str, dict[str, list[bool]]] = {key: {} for key in keys}
     for o in outcomes:
         o = o if isinstance(o, dict) else o.__dict__
         for key in by:
             by[key].setdefault(o[key], []).append(o['achieved'])
     return by
+
+
+def confusion(outcomes) -> dict[str, dict[str, int]]:
+    """Commanded verb -> {verb: how many of its actions met that verb's criterion} (all nine columns)."""
+    matrix: dict[str, dict[str, int]] = {}
+    for o in outcomes:
+        o = o if isinstance(o, dict) else o.__dict__
+        row = matrix.setdefault(o['verb'], {v: 0 for v in VERBS})
+        for verb, held in (o.get('criteria') or {}).items():
+            row[verb] += bool(held)
+    return matrix
+
+
+def summary(outcomes) -> dict:
+    """Achieved and total, per verb, noun and location, and the confusion matrix: what `evaluate --json` writes."""
+    outcomes = [o if isinstance(o, dict) else o.__dict__ for o in outcomes]
+    by = tally(outcomes, ('verb', 'noun', 'location'))
+    return {'achieved': sum(o['achieved'] for o in outcomes), 'total': len(outcomes),
+            **{f'by_{key}': {str(k): {'achieved': sum(v), 'total': len(v)} for k, v in groups.items()}
+               for key, groups in by.items()},
+            'confusion': confusion(outcomes)}
 
 
 def success_rates(checkpoint, pairs, dictionary: Dictionary, locations=None, progress: bool = True,

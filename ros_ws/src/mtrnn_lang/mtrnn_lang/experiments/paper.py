@@ -175,7 +175,7 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
     from ..demos import holdout
     from ..learning.baselines import parameter_count
     from ..learning.checkpoint import CHECKPOINT
-    from ..learning.recipe import fit, prepare
+    from ..learning.recipe import fit, prepare, split_of
 
     out = Path(root) / 'runs' / job.name
     if (out / RESULT).exists():
@@ -188,7 +188,7 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
     tau_s, tau_f, n_s, n_f = plan.scaled(job.setting)
     run = prepare(out, tr.steps, network=dict(tau_slow=tau_s, tau_fast=tau_f, n_slow=n_s, n_fast=n_f, seed=job.trial),
                   training={**plan.train, 'epochs': plan.epochs, 'seed': job.trial}, kind=job.model,
-                  codec_config=plan.codec_config(), log=None)
+                  codec_config=plan.codec_config(), log=None, split=split_of(pairs))
     history = fit(run, out, meta={'job': asdict(job)}, resume=True, progress=False, log=None)
     model, codec = run.model.eval(), run.codec
     result = {'job': asdict(job), 'epochs': history[-1]['epoch'] if history else 0,

@@ -63,3 +63,24 @@ def pca_contexts(cf: np.ndarray, cs: np.ndarray, ds, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=80)
     plt.close(fig)
+
+
+def confusion(matrix: dict[str, dict[str, int]], verbs: list[str], title: str, path: Path) -> None:
+    """Commanded verb (rows) against the verbs whose criterion each action met (columns), as counts."""
+    plt = _pyplot()
+    rows = [v for v in verbs if v in matrix]
+    counts = np.array([[matrix[r].get(c, 0) for c in verbs] for r in rows])
+    fig, ax = plt.subplots(figsize=(6.4, 0.45 * len(rows) + 1.6))
+    ax.imshow(counts, cmap='Blues', vmin=0)
+    ax.set_xticks(range(len(verbs)), verbs, rotation=45, ha='right', fontsize=7)
+    ax.set_yticks(range(len(rows)), rows, fontsize=7)
+    for i in range(len(rows)):
+        for j in range(len(verbs)):
+            ax.text(j, i, counts[i, j], ha='center', va='center', fontsize=7,
+                    color='white' if counts[i, j] > counts.max() / 2 else 'black')
+    ax.set_xlabel("verbs whose criterion held")
+    ax.set_ylabel('commanded verb')
+    ax.set_title(title, fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -2,12 +2,17 @@
 
 From the training sequences to a trained network in RUN/:
 
-1. the SOM codec, fitted on the training combinations only (or reused from RUN/codec.npz);
+1. the SOM codec, fitted on the training combinations only (or reused from RUN/codec.npz, if it was
+   fitted for the same held-out and validation combinations: ``split``; refused otherwise);
 2. the network's config: YAML overrides merged into MTRNNConfig, the IO groups from the codec
    (and with ``per_sequence_init`` one learned initial state per training sequence);
 3. the training config: overrides merged into TrainConfig;
 4. the targets: the sequences' SOM codes;
-5. ``fit``: the training loop (``training.train``), checkpointing into RUN/.
+5. ``fit``: the training loop (``training.train``), checkpointing into RUN/ (resuming only a
+   checkpoint made for the same split).
+
+The split (the combinations kept out of training) is recorded in the codec and the checkpoint:
+{'held_out': [[verb, noun], ...], 'validation': [...]}.
 """
 from __future__ import annotations
 
@@ -39,17 +44,49 @@ def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict]
             {k: v for k, v in overrides.items() if k in training})
 
 
-def codec_for(out: Path, steps: np.ndarray, config=None, log=print):
-    """OUT/codec.npz if it exists, else the three SOMs fitted on ``steps`` (N, T, 43) and saved there."""
+class SplitMismatch(ValueError):
+    """A codec or checkpoint in the run folder was made with other combinations kept out of training."""
+
+
+def split_of(held_out=(), validation=()) -> dict:
+    """The record of which combinations a run keeps out of training (sorted, JSON-ready)."""
+    return {'held_out': sorted([list(p) for p in held_out]), 'validation': sorted([list(p) for p in validation])}
+
+
+def check_split(recorded: dict | None, split: dict, what: Path, log=print) -> None:
+    """Refuse ``what`` if it records another split than ``split``; say so if it records none."""
+    if not recorded or 'held_out' not in recorded:
+        if log:
+            log(f'{what} records no held-out combinations (written before they were kept); trusting it')
+        return
+    mine = split_of(recorded.get('held_out', ()), recorded.get('validation', ()))
+    if mine != split:
+        def show(s):
+            return f'held out {_pairs(s["held_out"])}, validation {_pairs(s["validation"])}'
+        raise SplitMismatch(f'{what} was made for another split ({show(mine)}); this run has {show(split)}. '
+                            'Training on it would leak combinations kept out: use a new --out folder or delete it.')
+
+
+def _pairs(pairs) -> str:
+    return '[' + ', '.join(f'{v} {n}' for v, n in pairs) + ']' if pairs else 'none'
+
+
+def codec_for(out: Path, steps: np.ndarray, config=None, log=print, split: dict | None = None):
+    """OUT/codec.npz if it exists (for the same ``split``), else the three SOMs fitted on ``steps``
+    (N, T, 43) and saved there with the split they were fitted for."""
     from som_codec.codec import Codec
+    split = split or split_of()
     path = Path(out) / CODEC
     if path.exists():
+        codec = Codec.load(path)
+        check_split(codec.meta.get('split'), split, path, log)
         if log:
             log(f'reusing SOMs from {path}')
-        return Codec.load(path)
+        return codec
     if log:
         log(f'training SOMs on {len(steps)} sequences ...')
     codec = Codec.fit(steps, config, log=log)
+    codec.meta['split'] = split
     codec.save(path)
     return codec
 
@@ -63,25 +100,35 @@ class Prepared:
     network: MTRNNConfig       # the MTRNN config (a baseline is sized like it)
     train: TrainConfig
     targets: torch.Tensor      # (N, T, io) SOM codes of the training sequences
+    split: dict                # the combinations kept out of training (split_of)
 
 
 def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training: dict | None = None,
-            kind: str = 'mtrnn', codec_config=None, log=print) -> Prepared:
-    """Steps 1-4 of the recipe for training sequences ``steps`` (N, T, 43), normalised, into ``out``."""
+            kind: str = 'mtrnn', codec_config=None, log=print, split: dict | None = None) -> Prepared:
+    """Steps 1-4 of the recipe for training sequences ``steps`` (N, T, 43), normalised, into ``out``;
+    ``split`` (split_of): the combinations kept out of them."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    codec = codec_for(out, steps, codec_config, log)
+    split = split or split_of()
+    codec = codec_for(out, steps, codec_config, log, split)
     fields = dict(network or {})
     fields['io_groups'] = tuple(som.units for som in codec.soms.values())
     if fields.get('per_sequence_init'):
         fields['per_sequence_init'] = len(steps)
     config = MTRNNConfig(**fields)
     targets = torch.from_numpy(codec.encode(steps).astype(np.float32))
-    return Prepared(codec, build(kind, config), config, TrainConfig(**(training or {})), targets)
+    return Prepared(codec, build(kind, config), config, TrainConfig(**(training or {})), targets, split)
 
 
 def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = False, progress: bool = True,
         log=print) -> list[dict]:
-    """Step 5: train the prepared network into ``out`` (resuming from its checkpoint); the history."""
-    return train(prepared.model, prepared.targets, Path(out), prepared.train, prepared.codec.arrays(), meta=meta,
-                 resume=resume, progress=progress, log=log or (lambda _message: None))
+    """Step 5: train the prepared network into ``out`` (resuming from its checkpoint, if it was made for the
+    same split); the history. The checkpoint's meta records the split."""
+    from .checkpoint import CHECKPOINT
+    path = Path(out) / CHECKPOINT
+    if resume and path.exists():
+        state = torch.load(path, map_location='cpu', weights_only=True)
+        check_split((state.get('meta') or {}).get('split'), prepared.split, path, log)
+    return train(prepared.model, prepared.targets, Path(out), prepared.train, prepared.codec.arrays(),
+                 meta={**(meta or {}), 'split': prepared.split}, resume=resume, progress=progress,
+                 log=log or (lambda _message: None))

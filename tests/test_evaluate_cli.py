@@ -1,0 +1,38 @@
+"""`mtrnn-lang train` then `evaluate --physics all --json`, as a user runs them, on a tiny recording."""
+import json
+import subprocess
+import sys
+
+from conftest import mtrnn_lang
+
+VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point', 'grasp', 'lift']
+
+
+def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_table(tmp_path, ros_env):
+    data = tmp_path / 'demos'
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift', 'push',
+                        '--nouns', 'ball', '--locations', '1', '--workers', '2'], capture_output=True, text=True,
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    (tmp_path / 'held.yaml').write_text('- [push, ball]\n')
+    (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\n')
+    run = tmp_path / 'run'
+    r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
+                   '--config', str(tmp_path / 'small.yaml'), '--epochs', '3', env=ros_env, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    out = tmp_path / 'results.json'
+    r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--json', str(out),
+                   env=ros_env, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert 'confusion' in r.stdout
+    results = json.loads(out.read_text())
+    assert set(results['physics']) == {'trained', 'held_out'} and set(results['rms']) == {'trained', 'held_out'}
+    for group, verb in (('trained', 'lift'), ('held_out', 'push')):
+        found = results['physics'][group]
+        assert found['total'] == 6 and 0 <= found['achieved'] <= 6          # one combination at six locations
+        assert found['by_verb'] == {verb: {'achieved': found['achieved'], 'total': 6}}
+        assert set(found['by_location']) == {str(i) for i in range(6)}
+        assert list(found['confusion']) == [verb] and list(found['confusion'][verb]) == VERBS
+        assert found['confusion'][verb][verb] == found['achieved']         # achieved = its own criterion held
+        assert (run / 'eval' / f'confusion_{group}.png').read_bytes()[:4] == b'\x89PNG'
+    assert len(results['rms']['held_out']['ranges']) == 5
