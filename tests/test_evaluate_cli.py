@@ -1,4 +1,5 @@
-"""`mtrnn-lang train` then `evaluate --physics all --json`, as a user runs them, on a tiny recording."""
+"""`mtrnn-lang train` then `evaluate --physics all --json`, as a user runs them, on a tiny recording: one combination
+trained, one for validation, one held out."""
 import json
 import subprocess
 import sys
@@ -10,14 +11,16 @@ VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point',
 
 def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_table(tmp_path, ros_env):
     data = tmp_path / 'demos'
-    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift', 'push',
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift', 'push', 'touch',
                         '--nouns', 'ball', '--locations', '1', '--workers', '2'], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr
     (tmp_path / 'held.yaml').write_text('- [push, ball]\n')
+    (tmp_path / 'validation.yaml').write_text('- [touch, ball]\n')
     (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\n')
     run = tmp_path / 'run'
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
+                   '--validation', str(tmp_path / 'validation.yaml'),
                    '--config', str(tmp_path / 'small.yaml'), '--epochs', '3', env=ros_env, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     out = tmp_path / 'results.json'
@@ -26,8 +29,9 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'confusion' in r.stdout
     results = json.loads(out.read_text())
-    assert set(results['physics']) == {'trained', 'held_out'} and set(results['rms']) == {'trained', 'held_out'}
-    for group, verb in (('trained', 'lift'), ('held_out', 'push')):
+    groups = {'trained', 'validation', 'held_out'}
+    assert set(results['physics']) == groups and set(results['rms']) == groups
+    for group, verb in (('trained', 'lift'), ('validation', 'touch'), ('held_out', 'push')):
         found = results['physics'][group]
         assert found['total'] == 6 and 0 <= found['achieved'] <= 6          # one combination at six locations
         assert found['by_verb'] == {verb: {'achieved': found['achieved'], 'total': 6}}
@@ -36,3 +40,8 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
         assert found['confusion'][verb][verb] == found['achieved']         # achieved = its own criterion held
         assert (run / 'eval' / f'confusion_{group}.png').read_bytes()[:4] == b'\x89PNG'
     assert len(results['rms']['held_out']['ranges']) == 5
+    # The run records what it kept out; reusing the folder for another split is refused.
+    assert json.loads((run / 'run.json').read_text())['validation_pairs'] == [['touch', 'ball']]
+    r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
+                   '--epochs', '1', env=ros_env, timeout=300)
+    assert r.returncode == 2 and 'another split' in r.stdout and 'touch ball' in r.stdout, r.stdout

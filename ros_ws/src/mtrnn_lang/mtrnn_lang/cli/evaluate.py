@@ -6,10 +6,11 @@ demonstration, in normalised units over the 41 joints: all steps and per 20
 steps. Saves plots of generated against demonstrated trajectories in RUN/eval.
 With --physics the network also acts in the simulator: every held-out (or
 every) combination at each of the six locations, scored by the verb success
-criteria, with success rates per verb, noun and location for the trained and
-the held-out combinations apart, and a confusion matrix: each action scored
+criteria, with success rates per verb, noun and location for the trained, the
+validation (when the run kept some out: `train --validation`) and the held-out
+combinations apart, and a confusion matrix: each action scored
 against all nine verbs' criteria (RUN/eval/confusion_GROUP.png). --json FILE
-writes all of it: per group (trained, held_out) achieved and total, per verb,
+writes all of it: per group (trained, validation, held_out) achieved and total, per verb,
 noun and location, the confusion matrix, and the RMS table.
 """
 from __future__ import annotations
@@ -46,13 +47,16 @@ def run(args) -> int:
     model, codec, state = load_network(args.run / CHECKPOINT)
     d = dictionary.load(info['dataset'])
     ds = load(args.data, d)
-    tr, te = ds.split(holdout.resolve(info['holdout'], d))
-    print(f'run {args.run}: epoch {state["epoch"]}, held out {info["holdout"]} ({len(te)} sequences)')
+    validation = {tuple(p) for p in info.get('validation_pairs', [])}
+    rest, te = ds.split(holdout.resolve(info['holdout'], d))
+    tr, va = rest.split(validation)
+    print(f'run {args.run}: epoch {state["epoch"]}, held out {info["holdout"]} ({len(te)} sequences), '
+          f'{len(va)} validation sequences')
     if getattr(model.config, 'command_every_step', False):
         print('the command is an input at every step (command_every_step); the paper gives it at the first step only')
     results = {}
-    groups = {'held_out': te, 'trained': tr}
-    for name, part in (('held-out', te), ('trained', tr)):
+    groups = {'held_out': te, 'validation': va, 'trained': tr}
+    for name, part in (('held-out', te), ('validation', va), ('trained', tr)):
         if not len(part):
             continue
         rms = closed_loop_rms(model, codec, part.steps.astype(np.float64), method)
@@ -70,7 +74,7 @@ def run(args) -> int:
     report = {'run': str(args.run), 'epoch': state['epoch'], 'holdout': info['holdout'],
               'rms': {k.replace('-', '_'): v for k, v in results.items()}, 'physics': {}}
     if args.physics != 'none':
-        wanted = ('held_out',) if args.physics == 'held-out' else ('held_out', 'trained')
+        wanted = ('held_out',) if args.physics == 'held-out' else ('held_out', 'validation', 'trained')
         outcomes = []
         for name in wanted:
             if len(groups[name]):

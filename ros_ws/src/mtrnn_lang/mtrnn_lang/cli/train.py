@@ -21,6 +21,9 @@ def add_arguments(parser):
     parser.add_argument('--out', type=Path, required=True, help='run folder (checkpoint, logs, codec)')
     parser.add_argument('--dataset', default='9x9', choices=['9x9', '3x3'], help='which dictionary (9x9)')
     parser.add_argument('--holdout', default='none', help='none, set1, set2, set3 or FILE (default: none)')
+    parser.add_argument('--validation', default='none', metavar='none|auto|FILE',
+                        help='validation combinations, also kept out of training, to choose settings on: auto = '
+                             "the held-out set's own (docs/interfaces.md), or a YAML/JSON file (default: none)")
     parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields')
     parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
     parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
@@ -42,9 +45,17 @@ def run(args) -> int:
     from ..learning.recipe import SplitMismatch, fit, prepare, split_of, split_overrides
 
     d = dictionary.load(args.dataset)
-    pairs = holdout.resolve(args.holdout, d)
+    try:
+        pairs = holdout.resolve(args.holdout, d)
+        validation = holdout.resolve_validation(args.validation, args.holdout, d)
+    except ValueError as exc:
+        print(f'error: {exc}')
+        return 2
+    if validation & pairs:
+        print(f'error: validation and held-out combinations overlap: {sorted(validation & pairs)}')
+        return 2
     ds = load(args.data, d)
-    tr, te = ds.split(pairs)
+    tr, te = ds.split(pairs | validation)
     if not len(tr):
         print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
         return 2
@@ -60,7 +71,7 @@ def run(args) -> int:
         training['optimizer'] = args.optimizer
     if args.stop_relative is not None:
         training['stop_relative'] = args.stop_relative
-    split = split_of(pairs)
+    split = split_of(pairs, validation)
     try:
         run = prepare(args.out, tr.steps, network, training, split=split)
         if not args.resume and (args.out / CHECKPOINT).exists():
@@ -71,9 +82,11 @@ def run(args) -> int:
     mcfg, tcfg = run.network, run.train
     (args.out / 'run.json').write_text(json.dumps({
         'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
-        'held_out_pairs': sorted(pairs), 'mtrnn': mcfg.as_dict(), 'train': tcfg.__dict__}, indent=2))
+        'held_out_pairs': sorted(pairs), 'validation_pairs': sorted(validation), 'mtrnn': mcfg.as_dict(),
+        'train': tcfg.__dict__}, indent=2))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
-          f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out; optimiser {tcfg.optimizer}')
+          f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out or for validation; '
+          f'optimiser {tcfg.optimizer}')
     try:
         history = fit(run, args.out, meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
     except SplitMismatch as exc:

@@ -20,6 +20,17 @@ SETS_9X9 = {
              (0.8, 0.2), (0.8, 0.5), (0.8, 0.8)],
 }
 SETS_3X3 = {'set1': [(0, 0), (1, 1), (2, 2)], 'set2': [(0, 2), (1, 1), (2, 0)]}
+#: Validation combinations of each 9x9 set: disjoint from it, each verb and each noun once, also kept out of
+#: training (`train --validation auto`); settings are chosen on them, and the held-out set is looked at once
+#: per recipe. The 3x3 sets have none: three of their nine combinations are held out already.
+VALIDATION_9X9 = {
+    'set1': [(0.0, 0.1), (0.1, 0.2), (0.2, 0.3), (0.3, 0.4), (0.4, 0.5), (0.5, 0.6), (0.6, 0.7), (0.7, 0.8),
+             (0.8, 0.0)],
+    'set2': [(0.0, 0.1), (0.1, 0.2), (0.2, 0.0), (0.3, 0.4), (0.4, 0.3), (0.5, 0.8), (0.6, 0.5), (0.7, 0.6),
+             (0.8, 0.7)],
+    'set3': [(0.0, 0.1), (0.1, 0.2), (0.2, 0.4), (0.3, 0.0), (0.4, 0.5), (0.5, 0.8), (0.6, 0.3), (0.7, 0.6),
+             (0.8, 0.7)],
+}
 
 
 def held_out(name: str, dictionary: Dictionary) -> set[tuple[str, str]]:
@@ -36,6 +47,28 @@ def held_out(name: str, dictionary: Dictionary) -> set[tuple[str, str]]:
     if name not in SETS_9X9:
         raise ValueError(f'no held-out set {name!r}; sets are {", ".join(SETS_9X9)}')
     return {(dictionary.verb_word(v), dictionary.noun_word(n)) for v, n in SETS_9X9[name]}
+
+
+def validation(name: str, dictionary: Dictionary) -> set[tuple[str, str]]:
+    """The (verb word, noun word) validation pairs of held-out set ``name`` (none for 'none' and 3x3 sets)."""
+    if name not in VALIDATION_9X9 or dictionary.name == '3x3':
+        return set()
+    return {(dictionary.verb_word(v), dictionary.noun_word(n)) for v, n in VALIDATION_9X9[name]}
+
+
+def resolve_validation(spec: str, holdout: str, dictionary: Dictionary) -> set[tuple[str, str]]:
+    """'none', 'auto' (the held-out set's own validation pairs), or a file of pairs (as ``from_file``)."""
+    import os
+    if spec == 'none':
+        return set()
+    if spec == 'auto':
+        if holdout not in VALIDATION_9X9 or dictionary.name == '3x3':
+            raise ValueError(f'--validation auto: the held-out set {holdout!r} has no validation pairs; give '
+                             'a YAML/JSON file of [verb, noun] pairs or none')
+        return validation(holdout, dictionary)
+    if os.path.exists(spec):
+        return from_file(spec, dictionary)
+    raise ValueError(f'--validation {spec!r}: not none, auto or an existing YAML/JSON file')
 
 
 def from_file(path, dictionary: Dictionary) -> set[tuple[str, str]]:
