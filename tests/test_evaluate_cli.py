@@ -11,9 +11,9 @@ VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point',
 
 def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_table(tmp_path, ros_env):
     data = tmp_path / 'demos'
-    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift', 'push', 'touch',
-                        '--nouns', 'ball', '--locations', '1', '--workers', '2'], capture_output=True, text=True,
-                       timeout=300)
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift', 'push',
+                        'touch', '--nouns', 'ball', '--locations', '1', '--workers', '2'], capture_output=True,
+                       text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     (tmp_path / 'held.yaml').write_text('- [push, ball]\n')
     (tmp_path / 'validation.yaml').write_text('- [touch, ball]\n')

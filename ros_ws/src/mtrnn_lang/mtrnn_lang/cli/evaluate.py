@@ -33,14 +33,12 @@ def add_arguments(parser):
 def run(args) -> int:
     import numpy as np
 
-    from icub_sim_bridge.names import STEPS
-
     from ..demos import holdout
     from ..demos.dataset import load
     from ..experiments.paper import PAPER_RMS as PAPER
     from ..language import dictionary
     from ..learning.checkpoint import CHECKPOINT, load_network
-    from ..learning.rollout import OUTPUT_DECODE, closed_loop_rms
+    from ..learning.rollout import OUTPUT_DECODE, rms_table
     method = args.decode or OUTPUT_DECODE
 
     info = json.loads((args.run / 'run.json').read_text())
@@ -59,15 +57,15 @@ def run(args) -> int:
     for name, part in (('held-out', te), ('validation', va), ('trained', tr)):
         if not len(part):
             continue
-        rms = closed_loop_rms(model, codec, part.steps.astype(np.float64), method)
-        ranges = [float(rms[i:i + 20].mean()) for i in range(0, STEPS, 20)]
-        results[name] = {'all': float(rms.mean()), 'ranges': ranges}
-        print(f'{name:9s} closed-loop RMS {rms.mean():.4f}   steps 1-20 .. 81-100: '
-              + ' '.join(f'{r:.4f}' for r in ranges))
+        results[name] = table = rms_table(model, codec, part.steps.astype(np.float64), method)
+        print(f'{name:10s} closed-loop RMS {table["all"]:.4f}   steps 1-20 .. 81-99: '
+              + ' '.join(f'{r:.4f}' for r in table['ranges']))
     if info['holdout'] in PAPER and 'held-out' in results:
         total, ranges = PAPER[info['holdout']]
-        print(f'paper     {info["holdout"]} RMS {total:.4f}   steps 1-20 .. 81-100: '
+        print(f'paper      {info["holdout"]} RMS {total:.4f}   steps 1-20 .. 81-100: '
               + ' '.join(f'{r:.4f}' for r in ranges))
+    print('RMS over the generated steps (step 0 is given), in joints normalised to [0, 1] by their limits; '
+          'the paper does not say what its unit is')
     out = args.run / 'eval'
     out.mkdir(exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))

@@ -162,10 +162,8 @@ def remove_input(ds, what: str):
 
 
 def _rms(model, codec, part, dims=None) -> dict:
-    from ..learning.rollout import closed_loop_rms
-    kw = {} if dims is None else {'dims': dims}
-    rms = closed_loop_rms(model, codec, part.steps.astype(np.float64), **kw)
-    return {'all': float(rms.mean()), 'ranges': [float(rms[i:i + 20].mean()) for i in range(0, len(rms), 20)]}
+    from ..learning.rollout import rms_table
+    return rms_table(model, codec, part.steps.astype(np.float64), **({} if dims is None else {'dims': dims}))
 
 
 def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:

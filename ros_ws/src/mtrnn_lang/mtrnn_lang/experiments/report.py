@@ -83,9 +83,10 @@ def _sweep(plan, jobs, by) -> list[str]:
 
 def _generalisation(plan, by) -> list[str]:
     md = _section('Experiment 2: generalisation to held-out combinations',
-                  'Closed-loop RMS (41 joints, normalised) from the first step only, on the held-out combinations '
-                  '(paper table "RMS Error of the Generalisation Tests"), for the MTRNN and the baselines of about its '
-                  'parameter count.')
+                  'Closed-loop RMS from the first step only, on the held-out combinations (paper table "RMS Error '
+                  'of the Generalisation Tests"), for the MTRNN and the baselines of about its parameter count: over '
+                  'the generated steps (all, and steps 1-20 ... 81-99), of the 41 joints normalised to [0, 1] by '
+                  'their limits. The paper does not say what its unit is.')
     rows = []
     for ho in plan.sets:
         total, ranges = PAPER_RMS[ho]

@@ -31,13 +31,17 @@ def rollout(model, codec, first: np.ndarray, steps: int, method: str = OUTPUT_DE
     return np.clip(decoded, 0.0, 1.0)
 
 
-def closed_loop_rms(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE,
-                    dims: slice = slice(2, None)) -> np.ndarray:
-    """Per-step RMS (T,) of closed-loop generation from step 0 against ``steps`` (N, T, 43).
+def rms_table(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE, dims: slice = slice(2, None),
+              span: int = 20) -> dict:
+    """The closed-loop RMS as the paper tabulates it, against ``steps`` (N, T, 43) generated from step 0.
 
-    Normalised units, decoded through the SOMs, over ``dims`` of the 43-number step: by default
-    the 41 joints (vision and motor); layout.MODALITIES['motor'] for the motor output alone.
+    Over the generated steps only (1 .. T-1; step 0 is given): 'all', the RMS over all of them, and
+    'ranges', the RMS over each ``span`` of them (steps 1-20, 21-40, ..., 81-99), of the decoded
+    values ``dims`` of the 43-number step (by default the 41 joints; layout.MODALITIES['motor'] for
+    the motor output alone). The unit is ours: joints normalised by their limits to [0, 1]; the
+    paper does not say what its unit is.
     """
     decoded = rollout(model, codec, steps[:, 0], steps.shape[1], method)
-    err = (decoded[..., dims] - steps[..., dims]) ** 2
-    return np.sqrt(err.mean(axis=(0, 2)))
+    per_step = ((decoded[:, 1:, dims] - steps[:, 1:, dims]) ** 2).mean(axis=(0, 2))    # (T - 1,)
+    return {'all': float(np.sqrt(per_step.mean())),
+            'ranges': [float(np.sqrt(per_step[a:a + span].mean())) for a in range(0, len(per_step), span)]}
