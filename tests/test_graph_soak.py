@@ -186,7 +186,13 @@ def test_bringup_respawns_a_killed_bridge_and_the_next_command_is_judged(ros_env
         assert spin_until(ros_node, lambda: bool(client.tracking), 60), 'the bridge did not come back'
         done = client.wait(0, lambda s: s.name == 'mtrnn_controller' and 'action' in status_values(s), 30)
         assert done is not None                              # the controller finished the action it had begun
-        outcome, verdict = client.act('lift the ball')
+        # The new bridge process is discovered by the others within a few seconds; a command given before the
+        # parser's status reaches it finds no fixation, and the controller says so: the user sends it again.
+        for _ in range(3):
+            outcome, verdict = client.act('lift the ball')
+            if outcome != 'failed':
+                break
+            assert 'did not fixate' in verdict.message, verdict.message
         assert outcome in ('achieved', 'not achieved'), verdict.message
     finally:
         proc.send_signal(signal.SIGINT)
