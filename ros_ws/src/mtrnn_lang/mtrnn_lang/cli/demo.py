@@ -91,12 +91,20 @@ def run(args) -> int:
                 return 1
             spin_until(node, lambda: False, 1.0)   # let discovery between the other nodes settle too
             print(f'graph up in {time.monotonic() - start:.1f} s; sending {args.text!r}')
-            pub.publish(String(data=args.text))
-            if not spin_until(node, lambda: first(Node.PARSER) is not None, 10.0):
-                print('the parser did not answer')
-                return 1
-            reply = first(Node.PARSER)
-            values = status_values(reply)
+            for _ in range(10):
+                statuses.clear()
+                pub.publish(String(data=args.text))
+                if not spin_until(node, lambda: first(Node.PARSER) is not None, 10.0):
+                    print('the parser did not answer')
+                    return 1
+                reply = first(Node.PARSER)
+                values = status_values(reply)
+                # The parser says how many nodes its semantic command reached: none while it has not yet
+                # discovered the controller (a few seconds, on a busy machine); then say it again.
+                if reply.level != DiagnosticStatus.OK or int(values.get(Key.LISTENERS, '1')) > 0:
+                    break
+                print('the command reached no controller yet (discovery); sending it again')
+                spin_until(node, lambda: False, 1.0)
             if reply.level != DiagnosticStatus.OK:
                 print(f'rejected: {reply.message}')
                 return 1

@@ -59,7 +59,8 @@ class ControllerNode(Node):
         self.joints_stamp = 0
         self.start = 0                 # ns: the simulator's time of the joint state the action started from
         self.tracking = ''
-        self.fixation_seen = False
+        self.fixation_seen = False         # the latest /tracker/fixated said so (for /tracker/object)
+        self.first_after_fixation = False  # the latest joint state is the first after such a fixation
         self.period = STEP_SECONDS
         self.traj_pub = self.create_publisher(JointTrajectory, Topic.JOINT_TRAJECTORY, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
@@ -111,8 +112,10 @@ class ControllerNode(Node):
             return
         self.command = (float(data[0]), float(data[1]))
         self.waited = 0.0
-        self.fixation_seen = False
         self.state = 'fixating'
+        self.maybe_start()
+        if self.state == 'acting':
+            self.act()
 
     def invalid(self, data) -> str:
         """Why ``data`` is not a [verb, noun] of the dictionary ('' if it is one)."""
@@ -131,22 +134,28 @@ class ControllerNode(Node):
         if all(n in index for n in MOTOR_JOINTS):
             self.joints = np.array([msg.position[index[n]] for n in MOTOR_JOINTS])
             self.joints_stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
-            if self.state == 'fixating' and self.fixation_seen:
-                # The action starts from the first joint state after the tracker fixated the command's
-                # object: the same state at any speed of the simulation.
-                self.controller.start(np.concatenate([self.command, self.joints]))
-                self.start = self.joints_stamp
-                self.state = 'acting'
+            self.first_after_fixation = self.fixation_seen     # the state right after a fixation
+            self.fixation_seen = False
+            self.maybe_start()
             if self.state == 'acting':
                 self.act()              # one network step per joint state: per 50 ms of simulated time
 
     def on_tracking(self, msg: String) -> None:
         self.tracking = msg.data
-        self.fixation_seen = False
+        self.fixation_seen = self.first_after_fixation = False
 
     def on_fixated(self, msg: Bool) -> None:
-        if self.state == 'fixating' and msg.data and self.tracking == self.dictionary.noun_word(self.command[1]):
-            self.fixation_seen = True
+        self.fixation_seen = bool(msg.data) and bool(self.tracking)
+
+    def maybe_start(self) -> None:
+        """Start from the first joint state after the tracker fixated the command's object: the same state
+        at any speed of the simulation, whether the command came before the fixation or just after it
+        (the simulator holds there for the first point, so that state is still the latest)."""
+        if self.state == 'fixating' and self.first_after_fixation \
+                and self.tracking == self.dictionary.noun_word(self.command[1]):
+            self.controller.start(np.concatenate([self.command, self.joints]))
+            self.start = self.joints_stamp
+            self.state = 'acting'
 
     # -- loop ------------------------------------------------------------------------------------
     def tick(self) -> None:

@@ -94,10 +94,22 @@ class CommandClient:
               f'noun {values[Key.NOUN]} ({values[Key.NOUN_WORD]})', flush=True)
         if action_timeout <= 0 or not spin_until(self.node, lambda: Node.CONTROLLER in self.node.get_node_names(), 3.0):
             return 0
-        # The parser says how many nodes its semantic command reached; one of them is to be the controller.
-        if int(values.get(Key.LISTENERS, '0')) == 0:
-            print('no node received the semantic command: the controller is not yet known to the parser '
-                  '(a graph just started takes a few seconds); send it again')
+        # The parser says how many nodes its semantic command reached; one of them is to be the controller,
+        # which a graph just started may not yet have discovered: then the command is given again.
+        for _ in range(5):
+            if int(values.get(Key.LISTENERS, '0')) > 0:
+                break
+            print('the command reached no controller yet (discovery); sending it again', flush=True)
+            spin_until(self.node, lambda: False, 1.0)
+            self.replies.clear()
+            self.pub.publish(String(data=text))
+            if not spin_until(self.node, lambda: reply() is not None, timeout):
+                print(f'the parser did not answer {text!r} within {timeout:g} s')
+                return 2
+            answer = reply()
+            values = status_values(answer)
+        else:
+            print('no controller received the command')
             return 2
         return self._follow(self.replies.index(answer), action_timeout)
 
