@@ -40,8 +40,15 @@ class Client:
         self.command = node.create_publisher(String, 'command', 10)
         self.semantic = node.create_publisher(Float32MultiArray, 'semantic_command', 10)
         self.trajectory = node.create_publisher(JointTrajectory, 'joint_trajectory', 10)
-        from std_srvs.srv import Trigger
+        from std_srvs.srv import SetBool, Trigger
         self.resetter = node.create_client(Trigger, 'icub_sim_bridge/reset')
+        self.pauser = node.create_client(SetBool, 'icub_sim_bridge/pause')
+
+    def pause(self, paused: bool):
+        from std_srvs.srv import SetBool
+        assert self.pauser.wait_for_service(10)
+        future = self.pauser.call_async(SetBool.Request(data=paused))
+        assert spin_until(self.node, future.done, 10) and future.result().success
 
     def reset(self):
         """The scene as the bridge's parameters say, the arm back home (~/reset)."""
@@ -211,8 +218,21 @@ def _lift(ros_env, ros_node, tmp_path, rtf, record=None):
     with Graph(params, env=ros_env, log_dir=tmp_path / f'logs_{rtf}') as graph:
         client = Client(ros_node)
         assert client.up(listeners=2 if record else 1), f'see {tmp_path}'   # the recorder listens too
+        # The same start at every speed: the scene reset and the command given while the simulation is paused
+        # (a ball left on the table settles on for a while, so how long it ran before would matter).
+        client.pause(True)
+        client.reset()
         client.trajectories.clear()
-        outcome, verdict = client.act('lift the ball', timeout=120)
+        since = len(client.statuses)
+        client.command.publish(String(data='lift the ball'))
+        assert client.wait(since, lambda s: s.name == 'command_parser', 10).level == DiagnosticStatus.OK
+        spin_until(ros_node, lambda: False, 1.0)      # the controller and the bridge have it
+        client.pause(False)
+        ended = client.wait(since, lambda s: s.name == 'mtrnn_controller' and 'action' in status_values(s), 120)
+        assert ended is not None and status_values(ended)['action'] == 'done', ended
+        verdict = client.wait(since, lambda s: s.name == 'icub_sim_bridge' and 'achieved' in status_values(s), 30)
+        assert verdict is not None
+        outcome = 'achieved' if status_values(verdict)['achieved'] == 'true' else 'not achieved'
         assert not graph.dead() and len(graph.nodes) == len(nodes)
     targets = np.array([t.points[0].positions for t in client.trajectories])
     return outcome, status_values(verdict)['effect'], targets

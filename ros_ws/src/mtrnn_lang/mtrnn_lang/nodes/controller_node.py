@@ -15,11 +15,13 @@ package.
 """
 from __future__ import annotations
 
+import collections
 import math
 
 import numpy as np
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
+from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
@@ -59,17 +61,22 @@ class ControllerNode(Node):
         self.joints_stamp = 0
         self.start = 0                 # ns: the simulator's time of the joint state the action started from
         self.tracking = ''
-        self.fixation_seen = False         # the latest /tracker/fixated said so (for /tracker/object)
-        self.first_after_fixation = False  # the latest joint state is the first after such a fixation
+        self.fixation = None               # simulated time (ns) of the latest fixation of /tracker/object's object
+        self.recent = collections.deque(maxlen=4)   # (stamp ns, joints) of the latest joint states
+        self.step_ns = int(round(STEP_SECONDS * 1e9))
+        self.target_stamp = None           # simulated time (ns) of the tracker's latest update that saw the object
         self.period = STEP_SECONDS
         self.traj_pub = self.create_publisher(JointTrajectory, Topic.JOINT_TRAJECTORY, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
         report = self.report_error
-        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, guarded(self, self.on_command, report), 10)
-        self.create_subscription(JointState, Topic.JOINT_STATES, guarded(self, self.on_joints, report), 10)
-        self.create_subscription(Bool, Topic.TRACKER_FIXATED, guarded(self, self.on_fixated, report), 10)
+        # Created in the order the simulator publishes them within a tick, so that messages ready at once are
+        # taken in that order (rclpy takes ready subscriptions in the order they were created).
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.create_subscription(String, Topic.TRACKER_OBJECT, guarded(self, self.on_tracking, report), latched)
+        self.create_subscription(PointStamped, Topic.TRACKER_TARGET, guarded(self, self.on_target, report), 10)
+        self.create_subscription(Bool, Topic.TRACKER_FIXATED, guarded(self, self.on_fixated, report), 10)
+        self.create_subscription(JointState, Topic.JOINT_STATES, guarded(self, self.on_joints, report), 10)
+        self.create_subscription(Float32MultiArray, Topic.SEMANTIC_COMMAND, guarded(self, self.on_command, report), 10)
         # The node's clock: simulated time (/clock) with use_sim_time, one network step per 50 ms of it.
         self.create_timer(self.period, guarded(self, self.tick, self.fail))
         self.get_logger().info(f'MTRNN controller ready ({checkpoint or SHIPPED}, feedback {feedback})')
@@ -114,8 +121,6 @@ class ControllerNode(Node):
         self.waited = 0.0
         self.state = 'fixating'
         self.maybe_start()
-        if self.state == 'acting':
-            self.act()
 
     def invalid(self, data) -> str:
         """Why ``data`` is not a [verb, noun] of the dictionary ('' if it is one)."""
@@ -134,28 +139,38 @@ class ControllerNode(Node):
         if all(n in index for n in MOTOR_JOINTS):
             self.joints = np.array([msg.position[index[n]] for n in MOTOR_JOINTS])
             self.joints_stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
-            self.first_after_fixation = self.fixation_seen     # the state right after a fixation
-            self.fixation_seen = False
-            self.maybe_start()
-            if self.state == 'acting':
+            self.recent.append((self.joints_stamp, self.joints))
+            if not self.maybe_start() and self.state == 'acting':
                 self.act()              # one network step per joint state: per 50 ms of simulated time
 
     def on_tracking(self, msg: String) -> None:
         self.tracking = msg.data
-        self.fixation_seen = self.first_after_fixation = False
+        self.fixation = None
+
+    def on_target(self, msg: PointStamped) -> None:
+        self.target_stamp = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
 
     def on_fixated(self, msg: Bool) -> None:
-        self.fixation_seen = bool(msg.data) and bool(self.tracking)
+        # The simulator publishes the tracker's target, stamped with the update's time, just before whether
+        # it fixated: that stamp is the time of the fixation.
+        self.fixation = self.target_stamp if msg.data and self.tracking else None
+        self.maybe_start()
 
-    def maybe_start(self) -> None:
-        """Start from the first joint state after the tracker fixated the command's object: the same state
-        at any speed of the simulation, whether the command came before the fixation or just after it
-        (the simulator holds there for the first point, so that state is still the latest)."""
-        if self.state == 'fixating' and self.first_after_fixation \
-                and self.tracking == self.dictionary.noun_word(self.command[1]):
-            self.controller.start(np.concatenate([self.command, self.joints]))
-            self.start = self.joints_stamp
-            self.state = 'acting'
+    def maybe_start(self) -> bool:
+        """Start from the joint state of the tick after the tracker fixated the command's object: the same
+        state at any speed and load of the simulation, in whatever order the messages come, and whether
+        the command came before the fixation or just after it (the simulator holds for the first point)."""
+        if self.state != 'fixating' or self.fixation is None \
+                or self.tracking != self.dictionary.noun_word(self.command[1]):
+            return False
+        state = next((q for t, q in self.recent if abs(t - (self.fixation + self.step_ns)) < 5_000_000), None)
+        if state is None:
+            return False
+        self.controller.start(np.concatenate([self.command, state]))
+        self.start = self.fixation + self.step_ns
+        self.state = 'acting'
+        self.act()
+        return True
 
     # -- loop ------------------------------------------------------------------------------------
     def tick(self) -> None:
