@@ -106,9 +106,9 @@ def recorded_rows(path: Path, d: Dictionary) -> tuple[list[dict], list[str]]:
         elif Topic.matches(topic, Topic.JOINT_STATES):
             index = {n: i for i, n in enumerate(msg.name)}
             if all(n in index for n in MOTOR_JOINTS):
-                states.append((stamp, [msg.position[index[n]] for n in MOTOR_JOINTS]))
+                states.append((stamp, _ns(msg.header.stamp), [msg.position[index[n]] for n in MOTOR_JOINTS]))
         elif Topic.matches(topic, Topic.JOINT_TRAJECTORY):
-            trajectories.append(stamp)
+            trajectories.append((stamp, _ns(msg.header.stamp)))
         elif topic.endswith('/pose') and '/objects/' in topic:
             poses.setdefault(topic.split('/')[-2], []).append((stamp, msg.pose.position))
         elif Topic.matches(topic, Topic.COMMAND_STATUS):
@@ -127,13 +127,17 @@ def recorded_rows(path: Path, d: Dictionary) -> tuple[list[dict], list[str]]:
         if abs(d.verbs[verb] - data[0]) > 0.05 or abs(d.nouns[noun] - data[1]) > 0.05:
             problems.append(f'command {data} at {start * 1e-9:.2f} s is not a combination of the {d.name} dictionary')
             continue
-        first = next((t for t in trajectories if start <= t < end), None)
+        first = next(((t, made) for t, made in trajectories if start <= t < end), None)
         if first is None:
             problems.append(f'{verb} {noun} at {start * 1e-9:.2f} s: no {Topic.root(Topic.JOINT_TRAJECTORY)} '
                             'followed it (nothing acted)')
             continue
-        at = max((i for i, (t, _) in enumerate(states) if t <= first), default=0)
-        joints = [q for _, q in states[at:at + STEPS]]
+        # The joint state the first trajectory was made on: the one its header stamps (the controller's
+        # start), or else the last one recorded before it.
+        at = next((i for i, (_, made, _) in enumerate(states) if first[1] and made == first[1]), None)
+        if at is None:
+            at = max((i for i, (t, _, _) in enumerate(states) if t <= first[0]), default=0)
+        joints = [q for _, _, q in states[at:at + STEPS]]
         if len(joints) < STEPS:
             problems.append(f'{verb} {noun} at {start * 1e-9:.2f} s: {len(joints)} joint states after it, '
                             f'need {STEPS} (stopped too early?)')
@@ -162,6 +166,10 @@ def read_joint_states(path: Path) -> np.ndarray:
     if len(rows) < STEPS:
         raise ValueError(f'{len(rows)} joint states, need {STEPS} (truncated?)')
     return np.asarray(rows[:STEPS], dtype=np.float64)
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 10 ** 9 + int(stamp.nanosec)
 
 
 def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool = False) -> Dataset:
