@@ -20,7 +20,9 @@ from pathlib import Path
 
 
 def add_arguments(parser):
-    parser.add_argument('--run', type=Path, required=True, help='a `mtrnn-lang train --out` folder')
+    parser.add_argument('--run', type=Path, required=True,
+                        help='a `mtrnn-lang train --out` folder, or a checkpoint file (e.g. the shipped '
+                             'ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt; results in out/eval/NAME)')
     parser.add_argument('--data', type=Path, required=True, help='the recorded demonstrations')
     parser.add_argument('--physics', choices=['none', 'held-out', 'all'], default='none',
                         help='also perform these combinations in the simulator at every location (default: none)')
@@ -41,8 +43,16 @@ def run(args) -> int:
     from ..learning.rollout import OUTPUT_DECODE, rms_table
     method = args.decode or OUTPUT_DECODE
 
-    info = json.loads((args.run / 'run.json').read_text())
-    model, codec, state = load_network(args.run / CHECKPOINT)
+    checkpoint = args.run if args.run.is_file() else args.run / CHECKPOINT
+    model, codec, state = load_network(checkpoint)
+    if args.run.is_file():   # what it held out, from the checkpoint itself
+        meta = state.get('meta') or {}
+        info = {'dataset': meta.get('dataset', '9x9'), 'holdout': meta.get('holdout', 'none'),
+                'validation_pairs': (meta.get('split') or {}).get('validation', [])}
+        out = Path('out') / 'eval' / args.run.stem
+    else:
+        info = json.loads((args.run / 'run.json').read_text())
+        out = args.run / 'eval'
     d = dictionary.load(info['dataset'])
     ds = load(args.data, d)
     validation = {tuple(p) for p in info.get('validation_pairs', [])}
@@ -66,8 +76,7 @@ def run(args) -> int:
               + ' '.join(f'{r:.4f}' for r in ranges))
     print('RMS over the generated steps (step 0 is given), in joints normalised to [0, 1] by their limits; '
           'the paper does not say what its unit is')
-    out = args.run / 'eval'
-    out.mkdir(exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))
     report = {'run': str(args.run), 'epoch': state['epoch'], 'holdout': info['holdout'],
               'rms': {k.replace('-', '_'): v for k, v in results.items()}, 'physics': {}}
@@ -76,7 +85,7 @@ def run(args) -> int:
         outcomes = []
         for name in wanted:
             if len(groups[name]):
-                found = physics_report(args.run / CHECKPOINT, groups[name], d, name, out)
+                found = physics_report(checkpoint, groups[name], d, name, out)
                 report['physics'][name] = found[0]
                 outcomes += found[1]
         (out / 'physics.json').write_text(json.dumps(outcomes, indent=2))
