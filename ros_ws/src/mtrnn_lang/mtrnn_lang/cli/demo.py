@@ -39,14 +39,13 @@ def run(args) -> int:
     import rclpy
     import yaml
     from diagnostic_msgs.msg import DiagnosticStatus
-    from std_msgs.msg import String
 
     from icub_sim_bridge.names import Key, Node, Topic
     from icub_sim_bridge.status import status_values
 
     from ..language import dictionary
     from ..language.command_parser import CommandParser
-    from ..nodes.graph_client import private_domain_id, spin_until
+    from ..nodes.graph_client import CommandClient, private_domain_id, spin_until
     from ..nodes.launch import DEFAULT_PARAMS, Graph, graph_nodes
 
     parsed = CommandParser(dictionary.load('9x9')).parse(args.text)
@@ -71,9 +70,8 @@ def run(args) -> int:
         rclpy.init()
         node = rclpy.create_node('mtrnn_lang_demo')
         try:
-            statuses: list[DiagnosticStatus] = []
-            pub = node.create_publisher(String, Topic.COMMAND, 10)
-            node.create_subscription(DiagnosticStatus, Topic.COMMAND_STATUS, statuses.append, 50)
+            client = CommandClient(node)
+            pub, first = client.pub, client.first
 
             def up():   # every node is on the graph, and the controller hears the parser and the tracker
                 return (set(names) <= set(node.get_node_names()) and pub.get_subscription_count() > 0
@@ -82,29 +80,16 @@ def run(args) -> int:
                         and node.count_subscribers(Topic.SEMANTIC_COMMAND) >= 1
                         and node.count_subscribers(Topic.TRACKER_FIXATED) >= 1)
 
-            def first(source, key=None):
-                return next((s for s in statuses if s.name == source and (key is None or any(
-                    kv.key == key for kv in s.values))), None)
-
             if not spin_until(node, lambda: up() or graph.dead(), 120.0) or graph.dead():
                 print(f'the graph did not come up; see {args.out / "logs"}')
                 return 1
             spin_until(node, lambda: False, 1.0)   # let discovery between the other nodes settle too
             print(f'graph up in {time.monotonic() - start:.1f} s; sending {args.text!r}')
-            for _ in range(10):
-                statuses.clear()
-                pub.publish(String(data=args.text))
-                if not spin_until(node, lambda: first(Node.PARSER) is not None, 10.0):
-                    print('the parser did not answer')
-                    return 1
-                reply = first(Node.PARSER)
-                values = status_values(reply)
-                # The parser says how many nodes its semantic command reached: none while it has not yet
-                # discovered the controller (a few seconds, on a busy machine); then say it again.
-                if reply.level != DiagnosticStatus.OK or int(values.get(Key.LISTENERS, '1')) > 0:
-                    break
-                print('the command reached no controller yet (discovery); sending it again')
-                spin_until(node, lambda: False, 1.0)
+            reply = client.command(args.text, 10.0, resend=10)   # again while it reaches no controller yet
+            if reply is None:
+                print('the parser did not answer')
+                return 1
+            values = status_values(reply)
             if reply.level != DiagnosticStatus.OK:
                 print(f'rejected: {reply.message}')
                 return 1
