@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools test lint demo bench record train paper colcon clean
+.PHONY: setup audio-tools test lint demo bench record train docs paper colcon clean
 
 setup: $(STAMP) audio-tools
 
@@ -52,14 +52,20 @@ record: setup
 colcon: setup
 	cd ros_ws && ../$(BIN)/colcon build --base-paths src
 
-# SOMs and MTRNN on the recorded demonstrations, set 1 held out, until the loss levels off (less than
-# 2% lower over 100 epochs) or for at most 2200 epochs; resumes an interrupted run.
-# The final weights, without optimiser state, become the demo's shipped checkpoint.
+# SOMs and MTRNN on the recorded demonstrations, set 1 and its nine validation combinations held out,
+# until the validation RMS has not fallen for 8 checks (400 epochs), the loss levels off (less than 2%
+# lower over 100 epochs) or for at most 2200 epochs; resumes an interrupted run. The network with the
+# lowest validation RMS (runs/set1/best.pt), without optimiser state, becomes the demo's shipped checkpoint.
 DEMO_CHECKPOINT := ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt
 train: setup
-	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --epochs 2200 --stop-relative 0.02 \
+	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --validation auto --epochs 2200 \
+		--stop-relative 0.02 \
 		--ship $(DEMO_CHECKPOINT) $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
+
+# The README's pictures and its "Where it stands" numbers, from the shipped checkpoint (about 10 min).
+docs: setup
+	$(BIN)/mtrnn-lang docs --data data/demos
 
 # Every experiment of the paper (hours: many trainings, one per core, through Ray); resumes when rerun.
 paper: setup

@@ -23,6 +23,7 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
                    '--validation', str(tmp_path / 'validation.yaml'),
                    '--config', str(tmp_path / 'small.yaml'), '--epochs', '3', env=ros_env, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
+    assert 'lowest validation RMS' in r.stdout and (run / 'best.pt').exists()   # measured at the last epoch
     out = tmp_path / 'results.json'
     r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--json', str(out),
                    env=ros_env, timeout=600)
@@ -40,6 +41,10 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
         assert found['confusion'][verb][verb] == found['achieved']         # achieved = its own criterion held
         assert (run / 'eval' / f'confusion_{group}.png').read_bytes()[:4] == b'\x89PNG'
     assert len(results['rms']['held_out']['ranges']) == 5
+    # Lift is performed again with friction alone holding the object: what the grasp assist adds.
+    assert set(results['physics']['trained']['assist_off']) == {'lift'}
+    assert results['physics']['trained']['assist_off']['lift']['total'] == 6
+    assert results['held_out_pairs'] == [['push', 'ball']] and results['validation_pairs'] == [['touch', 'ball']]
     # The run records what it kept out; reusing the folder for another split is refused.
     assert json.loads((run / 'run.json').read_text())['validation_pairs'] == [['touch', 'ball']]
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),

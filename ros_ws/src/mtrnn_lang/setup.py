@@ -43,6 +43,7 @@ setup(
             'evaluate = mtrnn_lang.cli.evaluate',
             'listen = mtrnn_lang.cli.listen',
             'paper = mtrnn_lang.cli.paper',
+            'docs = mtrnn_lang.cli.docs',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [

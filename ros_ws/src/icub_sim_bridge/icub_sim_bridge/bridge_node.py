@@ -304,7 +304,11 @@ class BridgeNode(Node):
         if not self.lockstep or act is None or act.judge_at is not None:
             return self._stop_waiting()
         if act.moving:
-            if self.follower.last_due >= self.sim.time + self.dt - 1e-9:
+            # Wait only for the point made on the latest joint state: due at the end of this tick. A point
+            # due already (the controller's time line lags the simulation's, e.g. its first point came after
+            # the wait for it timed out) will not be followed by one due now, however long we wait.
+            due = self.follower.last_due
+            if due >= self.sim.time + self.dt - 1e-9 or due < self.sim.time - 1e-9:
                 return self._stop_waiting()
         elif act.awaited or not (self.tracker.last.fixated and self.tracker.target == act.noun):
             return self._stop_waiting()

@@ -5,7 +5,10 @@ fixates the named object (the head moves before the hand), then the arm on the
 object's side, with the torso, performs the verb through keyframes placed
 relative to the object and solved by inverse kinematics, joined by
 minimum-jerk interpolation. The noun shapes the motion: approach height,
-stand-off and grip aperture follow the object's height and width. A seed adds
+stand-off and grip aperture follow the object's height and width, and where a
+toy needs it, its own grip (``GRIPS``: grasp and lift pinch it between the thumb
+and the fingers) and pull (``PULLS``), chosen by trial in physics so that every
+verb's strict criterion holds (effects.py). A seed adds
 human-like variability: keyframe timing (+-10%), amplitude (+-10%) and a small
 low-pass tremor on the arm joints, so no two demonstrations are alike.
 
@@ -25,7 +28,16 @@ from .names import STEPS  # ticks per demonstration (5 s at 20 Hz)
 from .simulator import HAND_HALF_WIDTH, PALM_DEPTH, ICubSim
 from .tracker import ObjectTracker
 
-FIST_REACH = 0.05  # palm centre to the knuckles of a loose fist, m
+#: Push: the palm centre starts ``reach`` behind the object's near face, ``lift`` above the low hand, and moves
+#: ``travel`` forward. Pull: it starts ``reach`` short of the far face and rakes ``travel`` back.
+PUSH = {'reach': 0.075, 'travel': 0.113, 'lift': -0.011}
+PULL = {'reach': 0.055, 'travel': 0.132, 'lift': -0.0034}
+PULLS: dict[str, dict[str, float]] = {   # per object, where it differs (chosen by trial in physics)
+    'bus': {'reach': 0.043, 'travel': 0.104, 'lift': -0.0012},
+    'car': {'reach': 0.066, 'travel': 0.141, 'lift': -0.0036},
+    'cup': {'reach': 0.069, 'travel': 0.102, 'lift': -0.0032},
+    'hammer': {'reach': 0.042, 'travel': 0.084, 'lift': -0.0137},
+}
 FIXATION_TICKS = 60    # at most, before the demonstration starts
 TRACKER_EVERY = 2      # ticks per tracker update (10 Hz)
 
@@ -36,9 +48,44 @@ HAND = {name: dict(zip(HAND_MOTORS, values)) for name, values in {
     'open':     (0.3, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     'flat':     (0.9, 0.1, 0.3, 0.3, 0.0, 0.0, 0.0, 0.0, 0.0),
     'point':    (0.6, 0.6, 0.9, 1.2, 0.0, 0.0, 1.5, 2.6, 4.2),
-    'hook':     (0.8, 0.2, 0.4, 0.4, 1.1, 1.8, 1.1, 1.8, 3.3),
+    # Push's fist and pull's hook are never closed enough to hold (simulator.GRASP_CLOSURE): the thumb lies
+    # straight along the index, the fingers bend at their middle joints.
+    'fist':     (0.8, 0.2, 0.0, 0.0, 0.52, 2.05, 0.52, 2.05, 3.0),
+    'hook':     (0.8, 0.2, 0.0, 0.0, 0.75, 2.0, 0.75, 2.0, 4.05),
     'preshape': (0.5, 1.3, 0.1, 0.2, 0.1, 0.2, 0.1, 0.2, 0.3),
 }.items()}
+
+
+@dataclass(frozen=True)
+class Grip:
+    """How the teacher grasps one object: where the palm goes and how the thumb waits to oppose the fingers.
+
+    The palm comes down behind the grasp point, ``back`` metres further back, then forward until its centre
+    is ``stand_off`` metres behind the object's near face, ``press`` above its top (or above ``low`` over
+    the table for flat objects). The thumb, opposed (``thumb_oppose``) and only a little bent
+    (``thumb_proximal``), reaches down behind the object; closing, it comes forward as the fingers curl
+    back over the front: the object is pinched between them (chosen by trial in physics, per object).
+    """
+
+    stand_off: float = 0.0378
+    press: float = -0.0065
+    thumb_proximal: float = 0.52
+    thumb_oppose: float = 1.25
+    back: float = 0.015
+    low: float = 0.02
+    point: float = 0.0          # the grasp point, along the object's own x from its origin (m)
+    depth: float | None = None  # half the object's extent along x at the grasp point (None: half its width)
+
+
+GRIPS: dict[str, Grip] = {
+    'ball': Grip(0.0407, -0.0128, 0.66, 1.29, 0.007, 0.025),
+    'bus': Grip(0.0318, -0.0115, 0.53, 1.12, 0.007, 0.015),
+    'car': Grip(0.0434, -0.0073, 0.80, 0.79, 0.044, 0.029),
+    'cubes': Grip(0.0385, -0.0129, 0.50, 1.15, 0.022, 0.016),
+    'cup': Grip(0.0049, -0.0141, 0.28, 1.08, 0.036, 0.044),
+    'hammer': Grip(0.0423, 0.0125, 0.07, 0.52, 0.001, 0.0216, point=0.045, depth=0.012),   # by its head
+    'modi': Grip(0.0309, -0.0110, 0.51, 1.29, 0.021, 0.029),
+}
 
 
 def grip(width: float) -> dict[str, float]:
@@ -166,17 +213,21 @@ class Demonstrator:
                     k(75, (x, y1, low), flat), k(92, (x, y1, above), flat)]
         if verb == 'push':
             # A loose fist behind the object pushes it away; its knuckles lead.
-            fist = HAND['hook']
-            x0 = x - r - FIST_REACH - 0.012
-            x1 = x0 + 0.1 * amp
-            return [k(22, (x0 + 0.03, y, above), fist), k(42, (x0, y, low + 0.005), fist),
-                    k(75, (x1, y, low + 0.005), fist), k(92, (x1, y, above), fist)]
+            fist = HAND['fist']
+            x0 = x - r - PUSH['reach']
+            x1 = x0 + PUSH['travel'] * amp
+            z = low + PUSH['lift']
+            return [k(22, (x0 - 0.03, y, above), fist), k(42, (x0, y, z), fist),
+                    k(75, (x1, y, z), fist), k(92, (x1, y, above), fist)]
         if verb == 'pull':
             # Curled fingers beyond the object rake it towards the robot.
-            x0 = x + r - 0.015
+            how = {**PULL, **PULLS.get(noun, {})}
+            x0 = x + r - how['reach']
             hook = HAND['hook']
-            return [k(22, (x0, y, above), open_), k(38, (x0, y, above), hook), k(50, (x0, y, low + 0.01), hook),
-                    k(80, (x0 - 0.08 * amp, y, low + 0.01), hook), k(94, (x0 - 0.08 * amp, y, above), hook)]
+            x1 = x0 - how['travel'] * amp
+            z = low + how['lift']
+            return [k(22, (x0, y, above), open_), k(38, (x0, y, above), hook), k(50, (x0, y, z), hook),
+                    k(80, (x1, y, z), hook), k(94, (x1, y, above), hook)]
         if verb == 'touch':
             rest = top + PALM_DEPTH - 0.012   # pressing lightly: the palm meets the top
             return [k(25, (x, y, top + 0.09), flat), k(45, (x, y, rest), flat),
@@ -196,11 +247,17 @@ class Demonstrator:
             return [k(30, hand, pose, palm, fingers, torso=True), k(55, hand, pose, palm, fingers, torso=True),
                     k(75, hand, pose, palm, fingers, torso=True),
                     k(95, (hand[0], hand[1], hand[2] + 0.04), pose, palm, fingers, torso=True)]
-        # grasp and lift: palm down on the object's top, fingers close over its front, thumb under the palm
-        at = (x - 0.012, y, top + PALM_DEPTH - 0.006)
+        # grasp and lift: see Grip
+        g = GRIPS.get(noun, Grip())
+        _, quat = self.sim.object_pose(noun)
+        yaw = np.arctan2(2 * (quat[3] * quat[2] + quat[0] * quat[1]), 1 - 2 * (quat[1] ** 2 + quat[2] ** 2))
+        gx, gy = x + g.point * np.cos(yaw), y + g.point * np.sin(yaw)
+        depth = r if g.depth is None else g.depth
+        at = (gx - depth - g.stand_off, gy, max(top, table + g.low) + PALM_DEPTH + g.press)
+        back = (at[0] - g.back, gy, at[2])
         closed = grip(spec.width)
-        frames = [k(24, (at[0], at[1], above), HAND['preshape']), k(44, at, HAND['preshape']),
-                  k(62, at, closed)]
+        pre = {**HAND['preshape'], 'thumb_proximal': g.thumb_proximal, 'thumb_oppose': g.thumb_oppose}
+        frames = [k(20, (back[0], gy, above), pre), k(36, back, pre), k(48, at, pre), k(62, at, closed)]
         if verb == 'lift':
             frames.append(k(92, (at[0], at[1], at[2] + 0.11 * amp), closed))
         else:  # hold it closed on the table: the hand keeps pressing down a little

@@ -12,10 +12,15 @@ primitive shapes. None of this changes what the hands can do to objects: palms
 and fingers still push, slide and pull them, and close on them.
 
 Grasp assist: pybullet's friction alone holds toys in the fingers unreliably at
-this step rate, so once two parts of a closed hand (``GRASP_CLOSURE``), at least
-one of them a finger or the thumb, touch an object, the object is held by a
-fixed constraint to the hand at its current relative pose; it is let go when
-the hand opens again. Lifting therefore needs the fingers closed on the object.
+this step rate, so an object is held by a constraint once it is really pinched:
+the thumb and at least one opposing finger touch it from opposite sides (their
+contact normals more than ``PINCH_ANGLE`` apart) while the hand's *measured*
+closure is at least ``GRASP_CLOSURE``. The constraint keeps the object at its
+relative pose to the hand with a force capped at ``HOLD_FORCE_WEIGHTS`` times the
+object's weight; it lets go when the hand opens (closure below
+``GRASP_RELEASE``) or when the object slips ``SLIP`` metres from where it is
+held (the cap was exceeded). A palm, a fist or a hook never holds anything.
+``SimConfig(grasp_assist=False)`` turns it off: then only friction holds.
 """
 from __future__ import annotations
 
@@ -42,9 +47,17 @@ HOME = {
     'r_shoulder_pitch': -0.3, 'r_shoulder_roll': 1.0, 'r_shoulder_yaw': 0.0, 'r_elbow': 1.2,
     'l_thumb_oppose': 0.4, 'r_thumb_oppose': 0.4, 'eyes_vergence': 0.1, 'neck_pitch': -0.5,
 }
-#: Mean of (thumb_proximal, index_proximal, middle_proximal) above which a touching hand holds.
+#: Measured mean of (thumb_proximal, index_proximal, middle_proximal) above which a pinching hand holds.
 GRASP_CLOSURE = 0.55
 GRASP_RELEASE = 0.35
+#: Thumb and finger contact normals at least this far apart (degrees) pinch an object.
+PINCH_ANGLE = 90.0
+#: The hold's force cap, in multiples of the object's weight; how far it may slip (m) before it lets go.
+HOLD_FORCE_WEIGHTS = 4.0
+SLIP = 0.02
+#: Links that pinch against the thumb, without the side prefix.
+THUMB_LINKS = ('hand_thumb_1', 'hand_thumb_2')
+FINGER_LINKS = ('hand_index_1', 'hand_index_2', 'hand_middle_1', 'hand_middle_2', 'hand_ring_1', 'hand_little_1')
 
 
 @dataclass
@@ -113,6 +126,8 @@ class ICubSim:
             self._urdf_idx = [self._joint_index[j] for j in self.map.urdf_joints]
             self._forces = [_force(j) for j in self.map.urdf_joints]
             self._names_by_index = {i: n for n, i in self._link_index.items()}
+            self._hand_links = {side: [i for n, i in self._link_index.items() if n.startswith(f'{side}_hand')]
+                                for side in 'lr'}
             self._movable = [i for i in range(c.getNumJoints(self.robot))
                              if c.getJointInfo(self.robot, i)[2] == pb.JOINT_REVOLUTE]
             self.ik_error = 0.0
@@ -121,7 +136,7 @@ class ICubSim:
             self.objects: dict[str, int] = {}
         self._targets = np.zeros(len(MOTOR_JOINTS))
         self._commanded = np.zeros(len(MOTOR_JOINTS))
-        self._grasps: dict[str, tuple[int, str]] = {}  # side -> (constraint id, object)
+        self._grasps: dict[str, tuple] = {}  # side -> (constraint id, object, its pose in the hand frame)
         self.ticks = 0
         self.tracked: str | None = None
         self.location = 0
@@ -330,39 +345,75 @@ class ICubSim:
         g = self._grasps.get(side)
         return g[1] if g else None
 
-    def _closure(self, side: str) -> float:
-        idx = [INDEX[f'{side}_{m}'] for m in ('thumb_proximal', 'index_proximal', 'middle_proximal')]
-        return float(np.mean(self._commanded[idx]))
+    def pinch_angle(self, name: str, side: str) -> float:
+        """Widest angle (degrees) between a thumb's and a finger's contact normal on object ``name``; 0 if none."""
+        thumb, finger = [], []
+        for cp in self.client.getContactPoints(self.robot, self.objects[name]):
+            link = self._link_names.get(cp[3], '')
+            if not link.startswith(f'{side}_'):
+                continue
+            link = link[2:]
+            if link in THUMB_LINKS:
+                thumb.append(cp[7])
+            elif link in FINGER_LINKS:
+                finger.append(cp[7])
+        if not thumb or not finger:
+            return 0.0
+        cosines = np.asarray(thumb) @ np.asarray(finger).T
+        return float(np.degrees(np.arccos(np.clip(cosines.min(), -1.0, 1.0))))
+
+    def pinched(self, name: str, side: str) -> bool:
+        """The ``side`` hand, closed, pinches ``name`` between the thumb and an opposing finger."""
+        return self.closure(side) >= GRASP_CLOSURE and self.pinch_angle(name, side) > PINCH_ANGLE
+
+    def closure(self, side: str) -> float:
+        """Measured mean of the ``side`` hand's thumb, index and middle proximal joints (rad)."""
+        q = self.joint_positions()
+        return float(np.mean([q[INDEX[f'{side}_{m}']] for m in ('thumb_proximal', 'index_proximal',
+                                                                   'middle_proximal')]))
+
+    def _hand_frame(self, side: str):
+        return self.client.getLinkState(self.robot, self._link_index[f'{side}_hand'])[4:6]
 
     def _update_grasps(self) -> None:
         c = self.client
         for side in ('l', 'r'):
-            closure = self._closure(side)
+            closure = self.closure(side)
             if side in self._grasps:
-                if closure < GRASP_RELEASE:
-                    c.removeConstraint(self._grasps.pop(side)[0])
+                cid, name, rel_p, rel_o = self._grasps[side]
+                want = c.multiplyTransforms(*self._hand_frame(side), rel_p, rel_o)[0]
+                slip = np.linalg.norm(np.subtract(c.getBasePositionAndOrientation(self.objects[name])[0], want))
+                if closure < GRASP_RELEASE or slip > SLIP:
+                    self._release(side)
                 continue
             if closure < GRASP_CLOSURE:
                 continue
             for name, body in self.objects.items():
-                touching = self.hand_contacts(name, side)
-                finger = any(link != f'{side}_hand' for link in touching)
-                if len(touching) >= 2 and finger:
-                    hand = self._link_index[f'{side}_hand']
-                    hp, ho = c.getLinkState(self.robot, hand)[4:6]
+                if self.pinch_angle(name, side) > PINCH_ANGLE:
+                    hp, ho = self._hand_frame(side)
                     op, oo = c.getBasePositionAndOrientation(body)
-                    inv_p, inv_o = c.invertTransform(hp, ho)
-                    rel_p, rel_o = c.multiplyTransforms(inv_p, inv_o, op, oo)
-                    cid = c.createConstraint(self.robot, hand, body, -1, pb.JOINT_FIXED, (0, 0, 0),
-                                             rel_p, (0, 0, 0), rel_o, (0, 0, 0, 1))
-                    c.changeConstraint(cid, maxForce=50)
-                    self._grasps[side] = (cid, name)
+                    rel_p, rel_o = c.multiplyTransforms(*c.invertTransform(hp, ho), op, oo)
+                    cid = c.createConstraint(self.robot, self._link_index[f'{side}_hand'], body, -1, pb.JOINT_FIXED,
+                                             (0, 0, 0), rel_p, (0, 0, 0), rel_o, (0, 0, 0, 1))
+                    weight = c.getDynamicsInfo(body, -1)[0] * 9.81
+                    c.changeConstraint(cid, maxForce=HOLD_FORCE_WEIGHTS * weight)
+                    # The hold stands for the grip's friction: the fingers closing on no longer shove the
+                    # object out of the hand; what it must resist is its weight, inertia and the world.
+                    for link in self._hand_links[side]:
+                        c.setCollisionFilterPair(self.robot, body, link, -1, 0)
+                    self._grasps[side] = (cid, name, rel_p, rel_o)
                     break
 
+    def _release(self, side: str) -> None:
+        cid, name, *_ = self._grasps.pop(side)
+        self.client.removeConstraint(cid)
+        if name in self.objects:
+            for link in self._hand_links[side]:
+                self.client.setCollisionFilterPair(self.robot, self.objects[name], link, -1, 1)
+
     def _release_all(self) -> None:
-        for cid, _ in self._grasps.values():
-            self.client.removeConstraint(cid)
-        self._grasps = {}
+        for side in list(self._grasps):
+            self._release(side)
 
     # -- inverse kinematics -----------------------------------------------------------------------
     def arm_ik(self, side: str, position, palm=(0.0, 0.0, -1.0), fingers=(1.0, 0.0, 0.0),
@@ -498,6 +549,7 @@ def hand_axes(side: str, palm, fingers) -> np.ndarray:
     return np.column_stack([x, y, np.cross(x, y)])
 
 
+HAND_FORCE = 5.0
 _HAND_MOTORS = ('hand_finger', 'thumb_oppose', 'thumb_proximal', 'thumb_distal', 'index_proximal',
                 'index_distal', 'middle_proximal', 'middle_distal', 'pinky')
 # The eye links' local axes: gaze along +z, image up along -y (read off the URDF's eye frames).
@@ -511,5 +563,5 @@ def _force(urdf_joint: str) -> float:
     if urdf_joint.startswith('torso'):
         return 60.0
     if '_hand_' in urdf_joint:
-        return 5.0
+        return HAND_FORCE
     return 25.0

@@ -103,3 +103,20 @@ def test_eye_couplings_match_the_icub(sim):
     assert math.isclose(urdf['l_eye_pan_joint'], 0.2 + 0.15)
     assert math.isclose(urdf['r_eye_pan_joint'], 0.2 - 0.15)
     np.testing.assert_allclose(m.to_motors(m.to_urdf(q)), q, atol=1e-12)
+
+
+def test_an_open_hand_on_an_object_never_holds_it_and_a_pinch_is_thumb_against_finger(sim):
+    from icub_sim_bridge.demonstrator import Demonstrator
+    sim.reset('ball', 1, 0)
+    teacher = Demonstrator(sim)
+    demo = teacher.demonstrate('touch', 'ball', 1, seed=0)   # the flat hand presses on the ball's top
+    assert any(demo.trace.hand_touched) and not any(demo.trace.holding)
+    assert sim.pinch_angle('ball', 'r') < 90                 # no thumb-finger opposition on it
+    demo = teacher.demonstrate('lift', 'ball', 1, seed=0)
+    assert demo.trace.held and sim.held_object('r') == 'ball'
+    cid = sim._grasps['r'][0]
+    weight = 0.05 * 9.81
+    assert sim.client.getConstraintInfo(cid)[10] == pytest.approx(4 * weight)   # the hold's force cap
+    sim.set_targets({f'r_{m}': 0.0 for m in ('thumb_proximal', 'index_proximal', 'middle_proximal')})
+    sim.step(10)                                           # the hand opens: it lets go
+    assert sim.held_object('r') is None

@@ -44,3 +44,31 @@ def test_a_codec_written_before_splits_were_recorded_is_trusted_with_a_line(tmp_
     lines = []
     prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=SMALL, log=lines.append, split=split_of())
     assert any('records no held-out combinations' in line for line in lines)
+
+
+def test_validation_keeps_the_best_network_and_stops_when_it_no_longer_improves(tmp_path):
+    import torch
+
+    from mtrnn_lang.learning.checkpoint import BEST, CHECKPOINT, load_checkpoint, selected
+    from mtrnn_lang.learning.rollout import rms_table
+
+    steps = _steps()
+    run = prepare(tmp_path, steps[:2], NETWORK, dict(epochs=60, lr=0.05, validate_every=2, patience=3),
+                  codec_config=SMALL, log=None)
+    lines = []
+    history = fit(run, tmp_path, progress=False, log=lines.append, validation=steps[2:])
+    checks = [h for h in history if 'validation_rms' in h]
+    assert checks and all(h['epoch'] % 2 == 0 for h in checks)
+    best = min(checks, key=lambda h: h['validation_rms'])
+    assert selected(tmp_path) == tmp_path / BEST
+    state = load_checkpoint(tmp_path / BEST)
+    assert state['epoch'] == best['epoch']
+    # The kept network is the one that was measured: its validation RMS is the lowest one logged.
+    model = state['model_obj'].eval()
+    with torch.no_grad():
+        assert abs(rms_table(model, run.codec, steps[2:])['all'] - best['validation_rms']) < 1e-6
+    # Two sequences overfit: it stopped early, 3 checks after the best without improving on it.
+    assert history[-1]['epoch'] < 60
+    assert len([h for h in checks if h['epoch'] > best['epoch']]) == 3
+    assert any('early stop' in line for line in lines)
+    assert load_checkpoint(tmp_path / CHECKPOINT)['epoch'] == history[-1]['epoch']

@@ -9,7 +9,8 @@ every) combination at each of the six locations, scored by the verb success
 criteria, with success rates per verb, noun and location for the trained, the
 validation (when the run kept some out: `train --validation`) and the held-out
 combinations apart, and a confusion matrix: each action scored
-against all nine verbs' criteria (RUN/eval/confusion_GROUP.png). --json FILE
+against all nine verbs' criteria (RUN/eval/confusion_GROUP.png); grasp and
+lift are performed again with the grasp assist off (friction alone holds). --json FILE
 writes all of it: per group (trained, validation, held_out) achieved and total, per verb,
 noun and location, the confusion matrix, and the RMS table.
 """
@@ -39,11 +40,11 @@ def run(args) -> int:
     from ..demos.dataset import load
     from ..experiments.paper import PAPER_RMS as PAPER
     from ..language import dictionary
-    from ..learning.checkpoint import CHECKPOINT, load_network
+    from ..learning.checkpoint import load_network, selected
     from ..learning.rollout import OUTPUT_DECODE, rms_table
     method = args.decode or OUTPUT_DECODE
 
-    checkpoint = args.run if args.run.is_file() else args.run / CHECKPOINT
+    checkpoint = args.run if args.run.is_file() else selected(args.run)
     model, codec, state = load_network(checkpoint)
     if args.run.is_file():   # what it held out, from the checkpoint itself
         meta = state.get('meta') or {}
@@ -79,6 +80,7 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))
     report = {'run': str(args.run), 'epoch': state['epoch'], 'holdout': info['holdout'],
+              'held_out_pairs': sorted(set(zip(te.verbs, te.nouns))), 'validation_pairs': sorted(validation),
               'rms': {k.replace('-', '_'): v for k, v in results.items()}, 'physics': {}}
     if args.physics != 'none':
         wanted = ('held_out',) if args.physics == 'held-out' else ('held_out', 'validation', 'trained')
@@ -118,6 +120,13 @@ def physics_report(checkpoint, part, d, name: str, out: Path) -> tuple[dict, lis
         print(f'    {verb:12s}' + ''.join(f'{row.get(v, 0):8d}' for v in verbs))
     plots.confusion(found['confusion'], verbs, f'{name}: {found["achieved"]}/{found["total"]} achieved',
                     out / f'confusion_{name}.png')
+    holding = [(v, n) for v, n in pairs if v in ('grasp', 'lift')]
+    if holding:   # what the grasp assist adds: the same actions with friction alone holding the object
+        off = summary(success_rates(checkpoint, holding, d, progress=False, grasp_assist=False))
+        found['assist_off'] = {verb: off['by_verb'][verb] for verb in sorted(off['by_verb'])}
+        print(f'  {name} without grasp assist (friction alone): ' + ', '.join(
+            f'{verb} {v["achieved"]}/{v["total"]} (with it {found["by_verb"][verb]["achieved"]})'
+            for verb, v in found['assist_off'].items()))
     return found, outcomes
 
 

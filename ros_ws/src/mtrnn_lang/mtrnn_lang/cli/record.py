@@ -20,6 +20,25 @@ def add_arguments(parser):
     parser.add_argument('--seed', type=int, default=0, help='variability seed of the teacher (default: 0)')
     parser.add_argument('--dictionary', default='9x9', help='dictionary whose words are demonstrated (9x9)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
+    parser.add_argument('--no-grasp-assist', action='store_true',
+                        help='friction alone holds grasped objects (SimConfig.grasp_assist off): to measure what '
+                             'the assist adds; the default records with it')
+
+
+def print_teacher_table(rows) -> None:
+    """Per verb: achieved, held at some tick, and which verbs' criteria its demonstrations met (confusion)."""
+    from icub_sim_bridge.effects import VERBS
+    verbs = [v for v in VERBS if any(r['verb'] == v for r in rows)]
+    if not verbs:
+        return
+    short = {v: v.replace('slide ', 's.') for v in VERBS}
+    print(f'{"commanded":>12} {"achieved":>9} {"held":>5}  criteria met: ' + ' '.join(f'{short[v]:>7}' for v in VERBS))
+    for verb in verbs:
+        mine = [r for r in rows if r['verb'] == verb]
+        met = {v: sum(v in r.get('criteria_met', []) for r in mine) for v in VERBS}
+        achieved, held = sum(r['achieved'] for r in mine), sum(r.get('held', False) for r in mine)
+        counts = ' '.join(f'{met[v]:>7}' for v in VERBS)
+        print(f'{verb:>12} {achieved:>4}/{len(mine):<4} {held:>5}                {counts}')
 
 
 def run(args) -> int:
@@ -58,7 +77,7 @@ def run(args) -> int:
     failed = 0
     with tqdm(total=len(todo), unit='demo', dynamic_ncols=True) as bar:
         if args.workers <= 1:
-            _init_worker(args.dictionary, args.dictionary_file)
+            _init_worker(args.dictionary, args.dictionary_file, not args.no_grasp_assist)
             results = (_record_in_worker((j, str(args.out))) for j in todo)
             for row in results:
                 failed += not row['achieved']
@@ -66,7 +85,8 @@ def run(args) -> int:
                 bar.update()
         else:
             with ProcessPoolExecutor(args.workers, initializer=_init_worker,
-                                     initargs=(args.dictionary, args.dictionary_file)) as pool:
+                                     initargs=(args.dictionary, args.dictionary_file,
+                                               not args.no_grasp_assist)) as pool:
                 futures = [pool.submit(_record_in_worker, (j, str(args.out))) for j in todo]
                 for fut in as_completed(futures):
                     row = fut.result()
@@ -78,4 +98,5 @@ def run(args) -> int:
     achieved = sum(r['achieved'] for r in rows)
     print(f'recorded {len(todo)} in {minutes:.1f} min; {len(rows)} bags in {args.out}, '
           f'{achieved}/{len(rows)} achieved their verb\'s effect ({100 * achieved / max(len(rows), 1):.1f}%)')
+    print_teacher_table(rows)
     return 0

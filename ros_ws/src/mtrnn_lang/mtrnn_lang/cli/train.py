@@ -23,7 +23,10 @@ def add_arguments(parser):
     parser.add_argument('--holdout', default='none', help='none, set1, set2, set3 or FILE (default: none)')
     parser.add_argument('--validation', default='none', metavar='none|auto|FILE',
                         help='validation combinations, also kept out of training, to choose settings on: auto = '
-                             "the held-out set's own (docs/interfaces.md), or a YAML/JSON file (default: none)")
+                             "the held-out set's own (docs/interfaces.md), or a YAML/JSON file (default: none). "
+                             'Their closed-loop RMS is measured every validate_every epochs (TrainConfig); the '
+                             'network with the lowest is kept in OUT/best.pt, and training stops after patience '
+                             'checks without a lower one')
     parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields')
     parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
     parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
@@ -32,7 +35,8 @@ def add_arguments(parser):
                              'against the 100 before (overrides TrainConfig.stop_relative; default off)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
     parser.add_argument('--ship', type=Path, metavar='PATH',
-                        help='also write the final checkpoint without optimiser state to PATH (the demo\'s)')
+                        help='also write the selected checkpoint (OUT/best.pt with validation, else the last) '
+                             'without optimiser state to PATH (the demo\'s)')
 
 
 def run(args) -> int:
@@ -41,7 +45,7 @@ def run(args) -> int:
     from ..demos import holdout
     from ..demos.dataset import load
     from ..language import dictionary
-    from ..learning.checkpoint import CHECKPOINT, ship_checkpoint
+    from ..learning.checkpoint import CHECKPOINT, selected, ship_checkpoint
     from ..learning.recipe import SplitMismatch, fit, prepare, split_of, split_overrides
 
     d = dictionary.load(args.dataset)
@@ -88,7 +92,8 @@ def run(args) -> int:
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out or for validation; '
           f'optimiser {tcfg.optimizer}')
     try:
-        history = fit(run, args.out, meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume)
+        history = fit(run, args.out, meta={'holdout': args.holdout, 'dataset': args.dataset}, resume=args.resume,
+                      validation=ds.split(validation)[1].steps if validation else None)
     except SplitMismatch as exc:
         print(f'error: {exc}')
         return 2
@@ -97,7 +102,12 @@ def run(args) -> int:
         took = f' after {seconds:.0f} s ({seconds / 60:.1f} min) of training' if seconds is not None else ''
         print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}{took}; '
               f'checkpoint {args.out / CHECKPOINT}')
+        checks = [h for h in history if 'validation_rms' in h]
+        if checks:
+            best = min(checks, key=lambda h: h['validation_rms'])
+            print(f'lowest validation RMS {best["validation_rms"]:.4f} at epoch {best["epoch"]} '
+                  f'({len(checks)} checks): {selected(args.out)}, the network evaluate and --ship use')
     if args.ship:
-        path = ship_checkpoint(args.out / CHECKPOINT, args.ship)
+        path = ship_checkpoint(selected(args.out), args.ship)
         print(f'shipped {path} ({path.stat().st_size / 1e6:.1f} MB)')
     return 0

@@ -29,6 +29,8 @@ class MTRNNController:
         self.model, self.codec, _ = load_network(Path(checkpoint))
         self.feedback = feedback
         self.lo, self.hi = layout.limits()
+        # One throw-away step first: PyTorch's first call is slow, and the first step of an action is timed.
+        self.plan((self.lo + self.hi) / 2, steps=2)
         self._state = None
         self.t = 0
 

@@ -16,7 +16,7 @@ from icub_sim_bridge import objects
 from icub_sim_bridge.demonstrator import TRACKER_EVERY, Demonstrator
 from icub_sim_bridge.effects import VERBS, Trace, acting_side, criteria, judge, observe
 from icub_sim_bridge.names import STEPS
-from icub_sim_bridge.simulator import ICubSim
+from icub_sim_bridge.simulator import ICubSim, SimConfig
 from som_codec import layout
 
 from ..language.dictionary import Dictionary
@@ -36,8 +36,10 @@ class Outcome:
 
 
 def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrator, dictionary: Dictionary,
-            verb: str, noun: str, location: int, seed: int = 0) -> Outcome:
-    """Reset the scene, fixate ``noun``, let the network act for 100 steps, and judge the effect."""
+            verb: str, noun: str, location: int, seed: int = 0, on_tick=None) -> Outcome:
+    """Reset the scene, fixate ``noun``, let the network act for 100 steps, and judge the effect.
+
+    ``on_tick(t)``, if given, runs after each tick (e.g. to take pictures)."""
     sim.reset(noun, location, seed)
     demonstrator.fixate(noun)
     tracker = demonstrator.tracker
@@ -52,6 +54,8 @@ def perform(controller: MTRNNController, sim: ICubSim, demonstrator: Demonstrato
             tracker.update()
         sim.step(1)
         observe(sim, trace, noun, side)
+        if on_tick:
+            on_tick(t)
     ok, why = judge(sim, verb, noun, side, trace)
     return Outcome(verb, noun, location, bool(ok), why, criteria(trace))
 
@@ -88,10 +92,11 @@ def summary(outcomes) -> dict:
 
 
 def success_rates(checkpoint, pairs, dictionary: Dictionary, locations=None, progress: bool = True,
-                  seed: int = 0, feedback: bool = False) -> list[Outcome]:
+                  seed: int = 0, feedback: bool = False, grasp_assist: bool = True) -> list[Outcome]:
     """Every (verb, noun) pair at every location, performed by the checkpoint's network.
 
     ``feedback``: measured joint states feed back into the network (the controller node's option).
+    ``grasp_assist`` False: friction alone holds what the hand grasps (SimConfig.grasp_assist).
     """
     from tqdm import tqdm
 
@@ -99,7 +104,7 @@ def success_rates(checkpoint, pairs, dictionary: Dictionary, locations=None, pro
     jobs = [(v, n, loc) for v, n in pairs for loc in locations]
     controller = MTRNNController(checkpoint, feedback=feedback)
     outcomes = []
-    with ICubSim() as sim:
+    with ICubSim(SimConfig(grasp_assist=grasp_assist)) as sim:
         demonstrator = Demonstrator(sim)
         for verb, noun, loc in tqdm(jobs, unit='action', disable=not progress, dynamic_ncols=True):
             outcomes.append(perform(controller, sim, demonstrator, dictionary, verb, noun, loc, seed))

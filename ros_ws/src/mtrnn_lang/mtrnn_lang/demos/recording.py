@@ -83,7 +83,9 @@ def write_manifest(out: Path) -> list[dict]:
     for name, meta in finished(out).items():
         rows.append({'bag': f'bags/{name}', 'verb': meta['verb'], 'noun': meta['noun'],
                      'location': int(meta['location']), 'index': int(meta['index']), 'seed': int(meta['seed']),
-                     'achieved': meta['achieved'] == 'true', 'effect': meta.get('effect', '')})
+                     'achieved': meta['achieved'] == 'true', 'effect': meta.get('effect', ''),
+                     'held': meta.get('held') == 'true', 'criteria_met': json.loads(meta.get('criteria_met', '[]')),
+                     'grasp_assist': meta.get('grasp_assist', 'true') == 'true'})
     rows.sort(key=lambda r: r['index'])
     fd, tmp = tempfile.mkstemp(dir=out, suffix='.tmp')
     with os.fdopen(fd, 'w') as f:
@@ -96,16 +98,17 @@ def write_manifest(out: Path) -> list[dict]:
 class Recorder:
     """Records jobs with one simulator (one per worker process)."""
 
-    def __init__(self, dictionary: Dictionary):
+    def __init__(self, dictionary: Dictionary, grasp_assist: bool = True):
         from icub_sim_bridge.demonstrator import Demonstrator
-        from icub_sim_bridge.simulator import ICubSim
+        from icub_sim_bridge.simulator import ICubSim, SimConfig
         self.dictionary = dictionary
-        self.sim = ICubSim()
+        self.sim = ICubSim(SimConfig(grasp_assist=grasp_assist))
         self.teacher = Demonstrator(self.sim)
 
     def record(self, job: Job, out: Path) -> dict:
         """Perform ``job`` and write its bag to ``out/bags/<name>``; returns its manifest row."""
         from icub_sim_bridge.demonstrator import TRACKER_EVERY
+        from icub_sim_bridge.effects import criteria
         from icub_sim_bridge.joints import MOTOR_JOINTS
 
         sim, teacher = self.sim, self.teacher
@@ -157,9 +160,12 @@ class Recorder:
         try:
             demo = teacher.demonstrate(job.verb, job.noun, job.location, job.seed, on_tick=on_tick,
                                        on_start=on_start)
+            met = [verb for verb, held in criteria(demo.trace).items() if held]
             meta = {'verb': job.verb, 'noun': job.noun, 'location': job.location, 'index': job.index,
                     'seed': job.seed, 'achieved': 'true' if demo.achieved else 'false', 'effect': demo.effect,
-                    'side': demo.side, 'dictionary': self.dictionary.name, 'steps': len(demo.joints)}
+                    'side': demo.side, 'dictionary': self.dictionary.name, 'steps': len(demo.joints),
+                    'held': 'true' if demo.trace.ever_held else 'false', 'criteria_met': json.dumps(met),
+                    'grasp_assist': 'true' if sim.config.grasp_assist else 'false'}
             writer.set_metadata(meta)
             writer.close()
         except BaseException:
@@ -179,10 +185,10 @@ def point(p):
 _WORKER: Recorder | None = None
 
 
-def _init_worker(dictionary_name: str, dictionary_file: str | None) -> None:
+def _init_worker(dictionary_name: str, dictionary_file: str | None, grasp_assist: bool = True) -> None:
     global _WORKER
     from ..language import dictionary
-    _WORKER = Recorder(dictionary.load(dictionary_name, dictionary_file))
+    _WORKER = Recorder(dictionary.load(dictionary_name, dictionary_file), grasp_assist)
 
 
 def _record_in_worker(args) -> dict:

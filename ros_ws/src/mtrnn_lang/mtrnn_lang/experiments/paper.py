@@ -172,7 +172,7 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
 
     from ..demos import holdout
     from ..learning.baselines import parameter_count
-    from ..learning.checkpoint import CHECKPOINT
+    from ..learning.checkpoint import selected
     from ..learning.recipe import fit, prepare, split_of
 
     out = Path(root) / 'runs' / job.name
@@ -200,7 +200,7 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
             result[name] = {**_rms(model, codec, part), 'motor': _rms(model, codec, part, motor)}
     if job.physics and len(te):
         from ..control.physics import success_rates
-        outcomes = success_rates(out / CHECKPOINT, sorted(pairs), ds.dictionary, locations=plan.locations,
+        outcomes = success_rates(selected(out), sorted(pairs), ds.dictionary, locations=plan.locations,
                                  progress=False)
         result['physics'] = [o.__dict__ for o in outcomes]
     result['seconds'] = time.perf_counter() - start

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.physics import tally
+from ..control.physics import VERBS, confusion, tally
 from . import paper, plots
 from .paper import PAPER_REMOVAL, PAPER_RMS, PAPER_SWEEP, PAPER_WEIGHT_DISTANCE, Job, Plan, setting_name
 
@@ -127,6 +127,12 @@ def _physics_tables(plan, by) -> list[str]:
         md += [f'By {key}, over all held-out sets:', '']
         md += _table([key, 'MTRNN', 'LSTM', 'GRU', 'CTRNN'],
                      [[n, *(_pct(sum(a), len(a)) for a in (per[k][key].get(n, []) for k in kinds))] for n in names])
+    matrix = confusion(every['mtrnn'])
+    if matrix:
+        md += ['Confusion of the MTRNN over all held-out sets: each row a commanded verb, each column how many of '
+               'its actions met that verb\'s criterion (an action is achieved when its own holds and nothing '
+               'contradicts it; one may meet several).', '']
+        md += _table(['commanded', *VERBS], [[v, *(matrix[v][c] for c in VERBS)] for v in VERBS if v in matrix])
     return md
 
 
@@ -154,8 +160,8 @@ def _removal(plan, by) -> list[str]:
 
 
 def _load(root, name):
-    from ..learning.checkpoint import CHECKPOINT, load_network
-    path = root / 'runs' / name / CHECKPOINT
+    from ..learning.checkpoint import load_network, selected
+    path = selected(root / 'runs' / name)
     if not path.exists():
         return None, None
     model, codec, _ = load_network(path)

@@ -16,7 +16,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-CHECKPOINT = 'checkpoint.pt'
+CHECKPOINT = 'checkpoint.pt'   # the last epoch's state: what --resume continues
+BEST = 'best.pt'               # the network with the lowest validation RMS, when validation was measured
+
+
+def selected(run: str | Path) -> Path:
+    """The checkpoint a run folder stands for: its best on validation if it has one, else its last."""
+    run = Path(run)
+    return run / BEST if (run / BEST).exists() else run / CHECKPOINT
 
 
 def save_checkpoint(path: Path, model, optimizer, epoch: int, history: list, codec_arrays: dict,

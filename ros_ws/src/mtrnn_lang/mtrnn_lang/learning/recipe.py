@@ -121,14 +121,20 @@ def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training:
 
 
 def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = False, progress: bool = True,
-        log=print) -> list[dict]:
+        log=print, validation: np.ndarray | None = None) -> list[dict]:
     """Step 5: train the prepared network into ``out`` (resuming from its checkpoint, if it was made for the
-    same split); the history. The checkpoint's meta records the split."""
+    same split); the history. The checkpoint's meta records the split. ``validation`` (N, T, 43), normalised:
+    sequences of the validation combinations, whose closed-loop RMS picks the epoch and stops training."""
     from .checkpoint import CHECKPOINT
+    from .rollout import rms_table
     path = Path(out) / CHECKPOINT
     if resume and path.exists():
         state = torch.load(path, map_location='cpu', weights_only=True)
         check_split((state.get('meta') or {}).get('split'), prepared.split, path, log)
+    validate = None
+    if validation is not None and len(validation):
+        def validate(model):
+            return rms_table(model, prepared.codec, validation)['all']
     return train(prepared.model, prepared.targets, Path(out), prepared.train, prepared.codec.arrays(),
                  meta={**(meta or {}), 'split': prepared.split}, resume=resume, progress=progress,
-                 log=log or (lambda _message: None))
+                 log=log or (lambda _message: None), validate=validate)

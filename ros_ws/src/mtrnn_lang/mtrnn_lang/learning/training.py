@@ -14,10 +14,11 @@ import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import torch
 
-from .checkpoint import CHECKPOINT, save_checkpoint
+from .checkpoint import BEST, CHECKPOINT, save_checkpoint
 from .mtrnn import MTRNN, target_entropy
 
 
@@ -38,6 +39,8 @@ class TrainConfig:
     stop_relative: float = 0.0    # > 0: stop when the mean loss of the last 100 epochs is less than this
     #                               fraction below the 100 before (on minibatches the paper's rule fires on noise)
     checkpoint_every: int = 25    # epochs
+    validate_every: int = 50      # epochs between closed-loop RMS checks on the validation sequences, if any
+    patience: int = 8             # stop after this many checks without a lower validation RMS (0 = never)
     seed: int = 0
 
 
@@ -68,8 +71,14 @@ def _tensorboard(out: Path, start_epoch: int, log):
 
 
 def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, codec_arrays: dict,
-          meta: dict | None = None, resume: bool = False, progress: bool = True, log=print) -> list[dict]:
-    """Train ``model`` on coded sequences ``targets`` (N, T, io); checkpoints and logs under ``out``."""
+          meta: dict | None = None, resume: bool = False, progress: bool = True, log=print,
+          validate: Callable[[torch.nn.Module], float] | None = None) -> list[dict]:
+    """Train ``model`` on coded sequences ``targets`` (N, T, io); checkpoints and logs under ``out``.
+
+    ``validate(model)``, if given, is the closed-loop RMS on the validation sequences: measured every
+    ``cfg.validate_every`` epochs, the network with the lowest is kept in ``out/best.pt`` (what
+    ``selected(out)`` returns), and training stops after ``cfg.patience`` checks without a lower one.
+    """
     from tqdm import tqdm
 
     out.mkdir(parents=True, exist_ok=True)
@@ -84,12 +93,13 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         optimizer.load_state_dict(state['optimizer'])
         start_epoch, history = state['epoch'], list(state['history'])
         log(f'resuming from epoch {start_epoch} (loss {history[-1]["loss"]:.5f})' if history else 'resuming')
+    best = BestSoFar.of(history)
     csv_path = out / 'train_log.csv'
     new_csv = not csv_path.exists() or not resume
     with open(csv_path, 'w' if new_csv else 'a', newline='') as f:
         writer = csv.writer(f)
         if new_csv:
-            writer.writerow(['epoch', 'loss', 'loss_per_step', 'seconds'])
+            writer.writerow(['epoch', 'loss', 'loss_per_step', 'seconds', 'validation_rms'])
         board = _tensorboard(out, start_epoch, log)
         bar = tqdm(range(start_epoch, cfg.epochs), initial=start_epoch, total=cfg.epochs, unit='epoch',
                    disable=not progress, dynamic_ncols=True)
@@ -105,14 +115,22 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
             per_step = loss / (targets.shape[1] - 1)
             seconds = time.perf_counter() - t0
             history.append({'epoch': epoch + 1, 'loss': loss, 'seconds': seconds})
-            writer.writerow([epoch + 1, f'{loss:.6f}', f'{per_step:.6f}', f'{seconds:.2f}'])
+            last = epoch + 1 == cfg.epochs
+            rms = ''
+            if validate is not None and ((epoch + 1) % cfg.validate_every == 0 or last):
+                history[-1]['validation_rms'] = value = float(validate(model))
+                rms = f'{value:.6f}'
+                if best.offer(value, epoch + 1):
+                    save_checkpoint(out / BEST, model, optimizer, epoch + 1, history, codec_arrays, cfg, meta or {})
+                if board is not None:
+                    board.add_scalar('validation/rms', value, epoch + 1)
+            writer.writerow([epoch + 1, f'{loss:.6f}', f'{per_step:.6f}', f'{seconds:.2f}', rms])
             bar.set_postfix(loss=f'{loss:.4f}', per_step=f'{per_step:.5f}')
             if board is not None:
                 board.add_scalar('loss/kl', loss, epoch + 1)
                 board.add_scalar('loss/kl_per_step', per_step, epoch + 1)
                 board.add_scalar('learning_rate', optimizer.param_groups[0]['lr'], epoch + 1)
-            last = epoch + 1 == cfg.epochs
-            stop = stopping_rule(cfg, history)
+            stop = stopping_rule(cfg, history) or best.exhausted(cfg.patience)
             if (epoch + 1) % cfg.checkpoint_every == 0 or last or stop:
                 save_checkpoint(ckpt, model, optimizer, epoch + 1, history, codec_arrays, cfg, meta or {})
                 f.flush()
@@ -126,6 +144,37 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
     if isinstance(model, MTRNN):
         model.workspace.clear()
     return history
+
+
+@dataclass
+class BestSoFar:
+    """The lowest validation RMS so far, its epoch, and how many checks came after it."""
+
+    rms: float = math.inf
+    epoch: int = 0
+    checks_since: int = 0
+
+    @classmethod
+    def of(cls, history: list[dict]) -> 'BestSoFar':
+        best = cls()
+        for h in history:
+            if 'validation_rms' in h:
+                best.offer(h['validation_rms'], h['epoch'])
+        return best
+
+    def offer(self, rms: float, epoch: int) -> bool:
+        """Note a check's RMS; True if it is the lowest so far."""
+        if rms < self.rms:
+            self.rms, self.epoch, self.checks_since = rms, epoch, 0
+            return True
+        self.checks_since += 1
+        return False
+
+    def exhausted(self, patience: int) -> str:
+        if patience and self.checks_since >= patience:
+            return (f'early stop: the validation RMS has not fallen below {self.rms:.4f} (epoch {self.epoch}) in '
+                    f'{self.checks_since} checks')
+        return ''
 
 
 def stopping_rule(cfg: TrainConfig, history: list[dict], window: int = 100) -> str:

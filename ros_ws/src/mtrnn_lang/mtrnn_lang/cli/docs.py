@@ -1,0 +1,216 @@
+"""Regenerate the README's pictures and the numbers of its "Where it stands" (`make docs`).
+
+From the recorded demonstrations (DATA) and the shipped checkpoint (or --run):
+the teacher's success under the verb criteria, per verb, how often it held the
+object and which verbs' criteria each verb's demonstrations met (read from the
+bags' metadata), and again for grasp and lift with the grasp assist off
+(recorded anew into OUT/teacher_no_assist, friction alone holding); the
+network's closed-loop RMS and physics success for its trained, validation and
+held-out combinations with confusion matrices (`evaluate --physics all
+--json`); frame strips of it lifting the ball and of a held-out action; the
+trajectories of three held-out sequences; the PCA of its context layers and
+the paper's claims on it. Pictures go to docs/, the numbers to
+docs/results.json, and the README's block between the `make docs` markers is
+rewritten from them. Takes about 10 minutes on 2 cores.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+BEGIN, END = '<!-- make docs: begin -->', '<!-- make docs: end -->'
+
+
+def add_arguments(parser):
+    parser.add_argument('--data', type=Path, default=Path('data/demos'), help='the recorded demonstrations')
+    parser.add_argument('--run', type=Path, default=None,
+                        help='a run folder or checkpoint (default: the shipped demo checkpoint)')
+    parser.add_argument('--docs', type=Path, default=Path('docs'), help='where the pictures go (default: docs)')
+    parser.add_argument('--readme', type=Path, default=Path('README.md'),
+                        help='the README whose `make docs` block is rewritten (default: README.md)')
+    parser.add_argument('--out', type=Path, default=Path('out/docs'), help='scratch folder (default: out/docs)')
+    parser.add_argument('--location', type=int, default=None,
+                        help='where the ball is lifted in the picture (default: the validation-chosen demo '
+                             'location, mtrnn_lang.cli.demo.DEMO_LOCATION)')
+
+
+def run(args) -> int:
+    from .. import SHIPPED_CHECKPOINT
+    from . import demo, evaluate, record
+    if not (args.data / 'manifest.jsonl').exists():
+        print(f'error: {args.data} has no manifest.jsonl; record the demonstrations first (make record)')
+        return 2
+    checkpoint = args.run or Path(SHIPPED_CHECKPOINT)
+    args.docs.mkdir(parents=True, exist_ok=True)
+    args.out.mkdir(parents=True, exist_ok=True)
+    results = {'checkpoint': str(checkpoint), 'data': str(args.data)}
+
+    rows = [json.loads(line) for line in (args.data / 'manifest.jsonl').read_text().splitlines() if line]
+    results['teacher'] = teacher_summary(rows)
+    print('teacher, grasp and lift again with the grasp assist off ...')
+    off = args.out / 'teacher_no_assist'
+    record.run(argparse.Namespace(out=off, verbs=['grasp', 'lift'], nouns=None, locations=None, workers=2,
+                                  seed=0, dictionary='9x9', dictionary_file=None, no_grasp_assist=True,
+                                  quiet=True))
+    off_rows = [json.loads(line) for line in (off / 'manifest.jsonl').read_text().splitlines() if line]
+    results['teacher_no_assist'] = teacher_summary(off_rows)['by_verb']
+
+    network = args.out / 'network.json'
+    evaluate.run(argparse.Namespace(run=checkpoint, data=args.data, physics='all', decode=None, json=network))
+    results['network'] = json.loads(network.read_text())
+    eval_dir = Path('out') / 'eval' / checkpoint.stem if checkpoint.is_file() else checkpoint / 'eval'
+    for group in ('trained', 'validation', 'held_out'):
+        source = eval_dir / f'confusion_{group}.png'
+        if source.exists():
+            (args.docs / source.name).write_bytes(source.read_bytes())
+    (args.docs / 'trajectories_set1.png').write_bytes((eval_dir / 'trajectories.png').read_bytes())
+
+    location = demo.DEMO_LOCATION if args.location is None else args.location
+    results['pictures'] = pictures(checkpoint, results['network'], args.data, args.docs, location)
+    results['claims'] = claims(checkpoint, args.data, args.docs)
+    (args.docs / 'results.json').write_text(json.dumps(results, indent=1) + '\n')
+    text = args.readme.read_text()
+    if BEGIN in text and END in text:
+        args.readme.write_text(rewrite_block(text, where_it_stands(results)))
+        print(f'rewrote the `make docs` block of {args.readme}')
+    else:
+        print(f'note: {args.readme} has no {BEGIN} ... {END} block; numbers in {args.docs / "results.json"}')
+    return 0
+
+
+def rewrite_block(text: str, block: str) -> str:
+    """``text`` with what lies between the `make docs` markers replaced by ``block``."""
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    return head + BEGIN + '\n' + block + END + tail
+
+
+def teacher_summary(rows: list[dict]) -> dict:
+    """Achieved and total, and per verb: achieved, held at some tick, the verbs whose criteria held."""
+    from icub_sim_bridge.effects import VERBS
+    by_verb = {}
+    for verb in VERBS:
+        mine = [r for r in rows if r['verb'] == verb]
+        if mine:
+            by_verb[verb] = {'achieved': sum(r['achieved'] for r in mine), 'total': len(mine),
+                             'held': sum(r.get('held', False) for r in mine),
+                             'criteria_met': {v: sum(v in r.get('criteria_met', []) for r in mine) for v in VERBS}}
+    return {'achieved': sum(r['achieved'] for r in rows), 'total': len(rows), 'by_verb': by_verb}
+
+
+def pictures(checkpoint: Path, network: dict, data: Path, docs: Path, location: int) -> dict:
+    """Frame strips of the network lifting the ball at ``location`` and of one achieved held-out action."""
+    from icub_sim_bridge.demonstrator import Demonstrator
+    from icub_sim_bridge.pictures import frame_strip, write_png
+    from icub_sim_bridge.simulator import ICubSim
+
+    from ..control.controller import MTRNNController
+    from ..control.physics import perform
+    from ..language import dictionary
+    d = dictionary.load('9x9')
+    controller = MTRNNController(checkpoint)
+    shown = {}
+    outcomes = json.loads((Path('out') / 'eval' / checkpoint.stem / 'physics.json').read_text()) \
+        if checkpoint.is_file() else json.loads((checkpoint / 'eval' / 'physics.json').read_text())
+    held_out = {tuple(p) for p in network.get('held_out_pairs', [])}
+    example = next((o for o in outcomes if o['achieved'] and (o['verb'], o['noun']) in held_out), None)
+    wanted = [('lift', 'ball', location, 'lift_ball.png')]
+    if example:
+        wanted.append((example['verb'], example['noun'], example['location'], 'held_out_action.png'))
+    with ICubSim() as sim:
+        teacher = Demonstrator(sim)
+        for verb, noun, loc, name in wanted:
+            frames = []
+
+            def snap(t, sim=sim, frames=frames):
+                if t % 18 == 0:
+                    frames.append(sim.snapshot(320, 240, yaw=120.0, pitch=-30.0, distance=1.05,
+                                               target=(0.15, 0.0, 0.05)))
+            outcome = perform(controller, sim, teacher, d, verb, noun, loc, on_tick=snap)
+            write_png(docs / name, frame_strip(frames))
+            shown[name] = {'verb': verb, 'noun': noun, 'location': loc, 'achieved': outcome.achieved,
+                           'effect': outcome.effect}
+            print(f'{docs / name}: {verb} the {noun} at location {loc}: '
+                  f'{"achieved" if outcome.achieved else "not achieved"} ({outcome.effect})')
+    return shown
+
+
+def claims(checkpoint: Path, data: Path, docs: Path) -> list[dict]:
+    """The paper's qualitative claims on the network's context layers, with their PCA figure."""
+    from ..demos.dataset import load
+    from ..experiments import paper, plots
+    from ..language import dictionary
+    from ..learning.checkpoint import load_network, selected
+    model, codec, _ = load_network(checkpoint if checkpoint.is_file() else selected(checkpoint))
+    ds = load(data, dictionary.load('9x9'))
+    cf, cs = paper.context_trajectories(model, codec, ds)
+    plots.pca_contexts(cf, cs, ds, docs / 'pca_set1.png')
+    from ..experiments.report import _claim_value
+    return [{'claim': c['claim'], 'measure': c['measure'], 'value': _claim_value(c['value']), 'held': bool(c['held'])}
+            for c in paper.claims(cf, cs, ds)]
+
+
+def _rate(x: dict) -> str:
+    return f'{x["achieved"]}/{x["total"]} ({100 * x["achieved"] / max(x["total"], 1):.0f}%)'
+
+
+def where_it_stands(r: dict) -> str:
+    """The README's block: every number in it read from ``r`` (docs/results.json)."""
+    from icub_sim_bridge.effects import VERBS
+    t, n = r['teacher'], r['network']
+    lines = [f'*Regenerated by `make docs` from `{r["checkpoint"]}` and `{r["data"]}`; numbers in '
+             '`docs/results.json`.*', '']
+    lines += [f'**The teacher** achieves {_rate(t)} of the demonstrations under the strict criteria. Per verb '
+              '(achieved, held the object at some tick):', '',
+              '| verb | achieved | held | also met |', '|---|---|---|---|']
+    for verb, v in t['by_verb'].items():
+        also = ', '.join(f'{o} {c}' for o, c in v['criteria_met'].items() if o != verb and c) or '–'
+        lines.append(f'| {verb} | {v["achieved"]}/{v["total"]} | {v["held"]} | {also} |')
+    off = r.get('teacher_no_assist') or {}
+    if off:
+        lines += ['', 'With the grasp assist off (friction alone holds the pinched object): ' + ', '.join(
+            f'{verb} {v["achieved"]}/{v["total"]} (with it {t["by_verb"][verb]["achieved"]})'
+            for verb, v in off.items()) + '.']
+    rms = n.get('rms', {})
+    lines += ['', f'**The network** (held out: {n.get("holdout")}, epoch {n.get("epoch")}). Closed-loop RMS over the '
+              'generated steps of the 41 joints, normalised to [0, 1] by their limits (the paper, 0.0052 on set 1, '
+              'does not say what its unit is):', '', '| combinations | RMS | steps 1-20 … 81-99 |', '|---|---|---|']
+    for group in ('trained', 'validation', 'held_out'):
+        if group in rms:
+            lines.append(f'| {group.replace("_", "-")} | {rms[group]["all"]:.4f} | '
+                         + ' '.join(f'{x:.4f}' for x in rms[group]['ranges']) + ' |')
+    phys = n.get('physics', {})
+    if phys:
+        lines += ['', 'In physics, every combination at all six locations, scored by its verb\'s criterion:', '',
+                  '| combinations | achieved | ' + ' | '.join(VERBS) + ' |', '|---|---|' + '---|' * len(VERBS)]
+        for group in ('trained', 'validation', 'held_out'):
+            if group in phys:
+                g = phys[group]
+                cells = [f'{g["by_verb"][v]["achieved"]}/{g["by_verb"][v]["total"]}' if v in g['by_verb'] else '–'
+                         for v in VERBS]
+                lines.append(f'| {group.replace("_", "-")} | {_rate(g)} | ' + ' | '.join(cells) + ' |')
+        offs = [f'{group.replace("_", "-")}: ' + ', '.join(f'{v} {x["achieved"]}/{x["total"]}'
+                                                         for v, x in phys[group]['assist_off'].items())
+                for group in ('trained', 'validation', 'held_out') if phys.get(group, {}).get('assist_off')]
+        if offs:
+            lines += ['', 'Grasp and lift with the grasp assist off: ' + '; '.join(offs) + '.']
+        if 'held_out' in phys:
+            m = phys['held_out']['confusion']
+            lines += ['', 'Confusion on the held-out combinations (row: commanded verb; column: how many of its '
+                      'actions met that verb\'s criterion):', '',
+                      '| commanded | ' + ' | '.join(VERBS) + ' |', '|---|' + '---|' * len(VERBS)]
+            lines += [f'| {v} | ' + ' | '.join(str(m[v].get(c, 0)) for c in VERBS) + ' |' for v in VERBS if v in m]
+    for name, p in r.get('pictures', {}).items():
+        lines += ['', f'![{p["verb"]} the {p["noun"]} at location {p["location"]}: '
+                  f'{"achieved" if p["achieved"] else "not achieved"} ({p["effect"]})](docs/{name})']
+    lines += ['', '![Closed loop from the first step only: demonstrated (solid) against generated (dashed) joints '
+              'for three held-out sequences](docs/trajectories_set1.png)', '']
+    if r.get('claims'):
+        lines += ['The paper\'s claims on this network\'s context layers (`mtrnn_lang/experiments/paper.py`, '
+                  '`claims`):', '', '| claim | measure | value | verdict |', '|---|---|---|---|']
+        for c in r['claims']:
+            lines.append(f'| {c["claim"]} | {c["measure"]} | {c["value"]} | {"held" if c["held"] else "not held"} |')
+        lines += ['', '![PCA of the context layers, mean trajectory per verb, noun and location](docs/pca_set1.png)',
+                  '']
+    return '\n'.join(lines) + '\n'

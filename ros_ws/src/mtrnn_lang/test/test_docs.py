@@ -1,0 +1,47 @@
+"""`make docs` writes the README's numbers from the results it measured, and only between its markers."""
+from mtrnn_lang.cli.docs import BEGIN, END, rewrite_block, teacher_summary, where_it_stands
+
+VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point', 'grasp', 'lift']
+
+
+def _results():
+    rows = [{'verb': 'push', 'achieved': True, 'held': False, 'criteria_met': ['push', 'slide left']},
+            {'verb': 'push', 'achieved': False, 'held': False, 'criteria_met': []},
+            {'verb': 'lift', 'achieved': True, 'held': True, 'criteria_met': ['lift']}]
+    group = {'achieved': 7, 'total': 12, 'by_verb': {'lift': {'achieved': 3, 'total': 6},
+                                                    'push': {'achieved': 4, 'total': 6}},
+             'confusion': {'lift': {v: int(v == 'lift') * 3 for v in VERBS}, 'push': {v: 0 for v in VERBS}},
+             'assist_off': {'lift': {'achieved': 1, 'total': 6}}}
+    return {'checkpoint': 'ck.pt', 'data': 'demos', 'teacher': teacher_summary(rows),
+            'teacher_no_assist': {'lift': {'achieved': 0, 'total': 1, 'held': 0, 'criteria_met': {}}},
+            'network': {'holdout': 'set1', 'epoch': 850,
+                        'rms': {'held_out': {'all': 0.0612, 'ranges': [0.01, 0.02, 0.03, 0.04, 0.05]}},
+                        'physics': {'held_out': group}},
+            'pictures': {'lift_ball.png': {'verb': 'lift', 'noun': 'ball', 'location': 4, 'achieved': True,
+                                           'effect': 'held True, raised 6.0 cm'}},
+            'claims': [{'claim': 'verbs dominate Cs', 'measure': 'R2', 'value': 'verb 0.80', 'held': True}]}
+
+
+def test_the_teacher_summary_counts_per_verb():
+    t = _results()['teacher']
+    assert (t['achieved'], t['total']) == (2, 3)
+    assert t['by_verb']['push'] == {'achieved': 1, 'total': 2, 'held': 0,
+                                    'criteria_met': {v: int(v in ('push', 'slide left')) for v in VERBS}}
+
+
+def test_the_block_carries_the_measured_numbers():
+    block = where_it_stands(_results())
+    assert '2/3 (67%)' in block                                   # the teacher
+    assert '| push | 1/2 | 0 | slide left 1 |' in block           # per verb, and what else it met
+    assert 'lift 0/1 (with it 1)' in block                        # the teacher without the assist
+    assert '| held-out | 0.0612 | 0.0100 0.0200 0.0300 0.0400 0.0500 |' in block
+    assert '| held-out | 7/12 (58%) |' in block and 'held-out: lift 1/6' in block
+    assert '| lift | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 0 | 3 |' in block  # the confusion row
+    assert '(docs/lift_ball.png)' in block and '| verbs dominate Cs | R2 | verb 0.80 | held |' in block
+
+
+def test_only_the_marked_block_is_rewritten():
+    text = f'intro\n{BEGIN}\nold numbers\n{END}\noutro\n'
+    new = rewrite_block(text, 'new numbers\n')
+    assert new == f'intro\n{BEGIN}\nnew numbers\n{END}\noutro\n'
+    assert rewrite_block(new, 'again\n').count(BEGIN) == 1
