@@ -58,7 +58,9 @@ mtrnn_controller: {{ros__parameters: {{checkpoint: '{checkpoint}', fixation_time
         assert spin_until(node, lambda: any(s.name == 'mtrnn_controller' and s.level == DiagnosticStatus.ERROR
                                             and 'busy' in s.message for s in statuses), 5)
         assert spin_until(node, lambda: any(s.name == 'mtrnn_controller' and s.level == DiagnosticStatus.OK
-                                            for s in statuses), 40)
+                                            for s in statuses), 40), \
+            (f'{len(trajectories)} targets; statuses {[(s.name, s.message) for s in statuses]}; '
+             f'see {tmp_path / "logs"}')
         assert 95 <= len(trajectories) <= 100
         last = trajectories[-1]
         spin_until(node, lambda: False, 1.5)  # let the arm settle on the last target

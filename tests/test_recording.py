@@ -36,6 +36,20 @@ def test_record_writes_bags_and_a_manifest(dataset_dir):
     lift_ball_1 = next(r for r in rows if r['verb'] == 'lift' and r['noun'] == 'ball' and r['location'] == 1)
     assert lift_ball_1['index'] == 8 * 54 + 2 * 6 + 1
     assert sum(r['achieved'] for r in rows) >= 7
+    # Each row says whether the hand held the object and which verbs' criteria the demonstration met.
+    for r in rows:
+        assert r['grasp_assist'] is True
+        assert not r['held'] if r['verb'] == 'push' else r['held'] or not r['achieved']   # a lift holds
+        assert (r['verb'] in r['criteria_met']) == r['achieved']
+
+
+def test_record_without_the_grasp_assist_says_so_per_verb(tmp_path):
+    r = record(tmp_path, '--verbs', 'lift', '--nouns', 'cup', '--locations', '4', '--workers', '1',
+               '--no-grasp-assist')
+    assert r.returncode == 0, r.stdout + r.stderr
+    [row] = [json.loads(line) for line in (tmp_path / 'manifest.jsonl').read_text().splitlines()]
+    assert row['grasp_assist'] is False
+    assert 'commanded' in r.stdout and 'criteria met' in r.stdout     # the per-verb table
 
 
 def test_bags_are_readable_with_rosbags_and_mcap(dataset_dir):

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from .. import SHIPPED_CHECKPOINT as SHIPPED
 
-# The shipped network (set 1 held out) lifts the ball at locations 0 and 4 of 6 in physics (`evaluate
-# --physics`: 6.4 and 5.9 cm; 5 cm needed); the graph at location 4 raises it 6.5 cm at any real_time_factor.
+# Where the demo's ball lies: the shipped network (set 1 held out) lifts the ball, a trained combination, at
+# locations 3, 4 and 5 of 6 in physics (`evaluate --physics all`: 8.7, 12.2 and 10.3 cm; 5 cm needed).
 DEMO_LOCATION = 4
 
 

@@ -30,6 +30,8 @@ def add_arguments(parser):
     parser.add_argument('--readme', type=Path, default=Path('README.md'),
                         help='the README whose `make docs` block is rewritten (default: README.md)')
     parser.add_argument('--out', type=Path, default=Path('out/docs'), help='scratch folder (default: out/docs)')
+    parser.add_argument('--from-results', action='store_true',
+                        help='only rewrite the README block from DOCS/results.json (measured before)')
     parser.add_argument('--location', type=int, default=None,
                         help='where the ball is lifted in the picture (default: the validation-chosen demo '
                              'location, mtrnn_lang.cli.demo.DEMO_LOCATION)')
@@ -41,10 +43,12 @@ def run(args) -> int:
     if not (args.data / 'manifest.jsonl').exists():
         print(f'error: {args.data} has no manifest.jsonl; record the demonstrations first (make record)')
         return 2
+    if args.from_results:
+        return write_block(args.readme, json.loads((args.docs / 'results.json').read_text()), args.docs)
     checkpoint = args.run or Path(SHIPPED_CHECKPOINT)
     args.docs.mkdir(parents=True, exist_ok=True)
     args.out.mkdir(parents=True, exist_ok=True)
-    results = {'checkpoint': str(checkpoint), 'data': str(args.data)}
+    results = {'checkpoint': _relative(checkpoint), 'data': str(args.data)}
 
     rows = [json.loads(line) for line in (args.data / 'manifest.jsonl').read_text().splitlines() if line]
     results['teacher'] = teacher_summary(rows)
@@ -70,13 +74,25 @@ def run(args) -> int:
     results['pictures'] = pictures(checkpoint, results['network'], args.data, args.docs, location)
     results['claims'] = claims(checkpoint, args.data, args.docs)
     (args.docs / 'results.json').write_text(json.dumps(results, indent=1) + '\n')
-    text = args.readme.read_text()
+    return write_block(args.readme, results, args.docs)
+
+
+def write_block(readme: Path, results: dict, docs: Path) -> int:
+    text = readme.read_text()
     if BEGIN in text and END in text:
-        args.readme.write_text(rewrite_block(text, where_it_stands(results)))
-        print(f'rewrote the `make docs` block of {args.readme}')
+        readme.write_text(rewrite_block(text, where_it_stands(results)))
+        print(f'rewrote the `make docs` block of {readme}')
     else:
-        print(f'note: {args.readme} has no {BEGIN} ... {END} block; numbers in {args.docs / "results.json"}')
+        print(f'note: {readme} has no {BEGIN} ... {END} block; numbers in {docs / "results.json"}')
     return 0
+
+
+def _relative(path: Path) -> str:
+    """``path`` relative to the working directory when it lies under it (what a reader of the README runs)."""
+    try:
+        return str(Path(path).resolve().relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
 
 
 def rewrite_block(text: str, block: str) -> str:
@@ -201,8 +217,13 @@ def where_it_stands(r: dict) -> str:
                       'actions met that verb\'s criterion):', '',
                       '| commanded | ' + ' | '.join(VERBS) + ' |', '|---|' + '---|' * len(VERBS)]
             lines += [f'| {v} | ' + ' | '.join(str(m[v].get(c, 0)) for c in VERBS) + ' |' for v in VERBS if v in m]
+        drawn = [f'[{group.replace("_", "-")}](docs/confusion_{group}.png)'
+                 for group in ('trained', 'validation', 'held_out') if group in phys]
+        lines += ['', 'The groups\' confusion matrices, drawn: ' + ', '.join(drawn) + '.']
+    captions = {'lift_ball.png': 'The network lifting the ball (a trained combination)',
+                'held_out_action.png': 'A combination held out of training, one of those it achieved'}
     for name, p in r.get('pictures', {}).items():
-        lines += ['', f'![{p["verb"]} the {p["noun"]} at location {p["location"]}: '
+        lines += ['', f'![{captions.get(name, "")}: {p["verb"]} the {p["noun"]} at location {p["location"]}, '
                   f'{"achieved" if p["achieved"] else "not achieved"} ({p["effect"]})](docs/{name})']
     lines += ['', '![Closed loop from the first step only: demonstrated (solid) against generated (dashed) joints '
               'for three held-out sequences](docs/trajectories_set1.png)', '']

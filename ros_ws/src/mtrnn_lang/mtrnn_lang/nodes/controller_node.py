@@ -17,6 +17,11 @@ from __future__ import annotations
 
 import collections
 import math
+import os
+
+# One network step is one row: threads gain nothing on it, and OpenMP threads that spin while they wait
+# make it many times slower when another process (a training, the simulator) holds a core.
+os.environ.setdefault('OMP_WAIT_POLICY', 'PASSIVE')
 
 import numpy as np
 from builtin_interfaces.msg import Duration
@@ -169,7 +174,15 @@ class ControllerNode(Node):
         self.controller.start(np.concatenate([self.command, state]))
         self.start = self.fixation + self.step_ns
         self.state = 'acting'
-        self.act()
+        self.get_logger().info(f'acting from the joint state of t = {self.start / 1e9:.2f} s (fixated at '
+                               f'{self.fixation / 1e9:.2f} s; latest joint state {self.joints_stamp / 1e9:.2f} s)')
+        self.act(state)
+        # Joint states that came after the start state already (the simulator went on while the fixation was
+        # on its way): their steps now, so that the next point is due at the end of the simulator's next tick
+        # and it does not wait a lockstep timeout for each point.
+        for stamp, joints in list(self.recent):
+            if stamp > self.start + self.step_ns // 2 and self.state == 'acting':
+                self.act(joints)
         return True
 
     # -- loop ------------------------------------------------------------------------------------
@@ -182,14 +195,15 @@ class ControllerNode(Node):
                 noun = self.dictionary.noun_word(self.command[1])
                 self.report(False, f'the tracker did not fixate the {noun} within {self.timeout:g} s')
 
-    def act(self) -> None:
-        """One network step, published as a trajectory point on the simulator's time line.
+    def act(self, joints: np.ndarray | None = None) -> None:
+        """One network step (on ``joints``, the latest joint state by default), published as a trajectory point
+        on the simulator's time line.
 
         The header's stamp is the time of the joint state the action started from (t0); step k, made on
         the joint state of t0 + (k - 1) x 50 ms, is due at t0 + k x 50 ms: the end of the simulator's next
         tick, which at real_time_factor 0 waits for it.
         """
-        targets = self.controller.step(self.joints)
+        targets = self.controller.step(self.joints if joints is None else joints)
         due = self.controller.t * self.period
         msg = JointTrajectory(joint_names=list(layout.MOTOR), points=[JointTrajectoryPoint(
             positions=targets.tolist(), time_from_start=Duration(sec=int(due), nanosec=int(round(due % 1 * 1e9))))])
@@ -205,6 +219,8 @@ def _show(data, i: int) -> str:
 
 
 def main(args=None):
+    import torch
+    torch.set_num_threads(1)
     spin(ControllerNode, args)
 
 
