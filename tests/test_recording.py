@@ -143,3 +143,8 @@ def test_a_recorder_bag_without_a_command_is_named_and_skipped(tmp_path):
     assert len(ds) == 0
     assert ds.skipped == [(str(folder / 'idle'), 'no /semantic_command in this bag: record the graph while a command '
                                                  'is given')]
+
+
+def test_record_refuses_to_mix_bags_with_and_without_the_grasp_assist(dataset_dir):
+    r = record(dataset_dir, '--verbs', 'lift', '--nouns', 'ball', '--locations', '1', '--no-grasp-assist')
+    assert r.returncode == 2 and 'grasp assist on' in r.stderr, r.stderr

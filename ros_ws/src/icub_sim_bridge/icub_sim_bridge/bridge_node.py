@@ -14,8 +14,9 @@ It steps on a steady clock, ``real_time_factor`` simulated seconds per wall
 second (0: as fast as possible), and publishes /clock: the other nodes run on
 that simulated time (``use_sim_time``). With ``lockstep`` (the default), while
 an action is performed it waits for each next trajectory point before it steps
-past that point's time, and once the tracker has fixated the action's object
-for the first point (at most ``lockstep_timeout`` wall seconds each time): so a
+past that point's time (not for a controller whose points are overdue already),
+and once the tracker has fixated the action's object for the first point (at
+most ``lockstep_timeout`` wall seconds each time): so a
 controller that steps on the simulator's time gives the same action at any
 speed and however busy the machine is.
 
@@ -297,9 +298,10 @@ class BridgeNode(Node):
         self.advance()
 
     def waiting_for_trajectory(self) -> bool:
-        """Lockstep: hold the step while an action's trajectory has no point due by the end of it (its
-        controller has not sent it yet), and once the tracker has fixated the action's object, for its
-        first point; at most lockstep_timeout wall seconds each time."""
+        """Lockstep: hold the step while an action's trajectory has no point due by the end of it but its
+        latest point is due now (its controller has not sent the next one yet), and once the tracker has
+        fixated the action's object, for its first point; at most lockstep_timeout wall seconds each time.
+        Never for a trajectory whose latest point is overdue: its controller lags, waiting cannot help."""
         act = self.action
         if not self.lockstep or act is None or act.judge_at is not None:
             return self._stop_waiting()

@@ -100,9 +100,14 @@ def test_the_teacher_grasps_by_a_pinch_at_every_location(teacher, verb):
     assert all(held), held
 
 
-def test_without_the_assist_a_pinched_object_is_held_by_friction_alone():
+def test_without_the_assist_friction_alone_holds_and_lifts_less():
     from icub_sim_bridge.simulator import SimConfig
-    with ICubSim(SimConfig(grasp_assist=False)) as sim:
-        demo = Demonstrator(sim).demonstrate('grasp', 'cup', 4, seed=1)
-        assert sim.held_object('l') is None              # no constraint was made
-        assert demo.trace.held == sim.pinched('cup', 'l')  # held means pinched by thumb and finger
+    raised = {}
+    for assist in (True, False):
+        with ICubSim(SimConfig(grasp_assist=assist)) as sim:
+            demos = [Demonstrator(sim).demonstrate('lift', 'cup', location, seed=1) for location in (1, 4)]
+            raised[assist] = [float(d.trace.displacement[2]) for d in demos]
+            if not assist:
+                assert sim.held_object('l') is None and sim.held_object('r') is None   # no constraint made
+    assert min(raised[True]) >= 0.05                      # held by the assist, the cup goes up with the hand
+    assert max(raised[False]) < min(raised[True]) - 0.02  # friction alone lets it slip down or stay

@@ -72,3 +72,17 @@ def test_validation_keeps_the_best_network_and_stops_when_it_no_longer_improves(
     assert len([h for h in checks if h['epoch'] > best['epoch']]) == 3
     assert any('early stop' in line for line in lines)
     assert load_checkpoint(tmp_path / CHECKPOINT)['epoch'] == history[-1]['epoch']
+
+
+def test_a_stopped_run_resumes_to_nothing_and_a_fresh_one_forgets_the_old_best(tmp_path):
+    from mtrnn_lang.learning.checkpoint import BEST, CHECKPOINT, selected
+
+    steps = _steps()
+    training = dict(epochs=60, lr=0.05, validate_every=2, patience=3)
+    run = prepare(tmp_path, steps[:2], NETWORK, training, codec_config=SMALL, log=None)
+    stopped = fit(run, tmp_path, progress=False, log=None, validation=steps[2:])[-1]['epoch']
+    again = prepare(tmp_path, steps[:2], NETWORK, training, codec_config=SMALL, log=None)
+    assert fit(again, tmp_path, resume=True, progress=False, log=None, validation=steps[2:])[-1]['epoch'] == stopped
+    fresh = prepare(tmp_path, steps[:2], NETWORK, dict(epochs=2), codec_config=SMALL, log=None)
+    fit(fresh, tmp_path, progress=False, log=None)                 # no validation this time
+    assert not (tmp_path / BEST).exists() and selected(tmp_path) == tmp_path / CHECKPOINT

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 from pathlib import Path
 
 BEGIN, END = '<!-- make docs: begin -->', '<!-- make docs: end -->'
@@ -33,8 +34,8 @@ def add_arguments(parser):
     parser.add_argument('--from-results', action='store_true',
                         help='only rewrite the README block from DOCS/results.json (measured before)')
     parser.add_argument('--location', type=int, default=None,
-                        help='where the ball is lifted in the picture (default: the validation-chosen demo '
-                             'location, mtrnn_lang.cli.demo.DEMO_LOCATION)')
+                        help='where the ball is lifted in the picture (default: the demo\'s location, '
+                             'mtrnn_lang.cli.demo.DEMO_LOCATION)')
 
 
 def run(args) -> int:
@@ -54,6 +55,7 @@ def run(args) -> int:
     results['teacher'] = teacher_summary(rows)
     print('teacher, grasp and lift again with the grasp assist off ...')
     off = args.out / 'teacher_no_assist'
+    shutil.rmtree(off, ignore_errors=True)     # measured anew: `record` would resume an older teacher's bags
     record.run(argparse.Namespace(out=off, verbs=['grasp', 'lift'], nouns=None, locations=None, workers=2,
                                   seed=0, dictionary='9x9', dictionary_file=None, no_grasp_assist=True,
                                   quiet=True))
@@ -124,8 +126,9 @@ def pictures(checkpoint: Path, network: dict, data: Path, docs: Path, location: 
     from ..control.controller import MTRNNController
     from ..control.physics import perform
     from ..language import dictionary
+    from ..learning.checkpoint import selected
     d = dictionary.load('9x9')
-    controller = MTRNNController(checkpoint)
+    controller = MTRNNController(checkpoint if checkpoint.is_file() else selected(checkpoint))
     shown = {}
     outcomes = json.loads((Path('out') / 'eval' / checkpoint.stem / 'physics.json').read_text()) \
         if checkpoint.is_file() else json.loads((checkpoint / 'eval' / 'physics.json').read_text())

@@ -70,6 +70,13 @@ def run(args) -> int:
     todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed)
     args.out.mkdir(parents=True, exist_ok=True)
     done = finished(args.out)
+    assist = 'false' if args.no_grasp_assist else 'true'
+    other = [name for name, meta in done.items() if meta.get('grasp_assist', 'true') != assist]
+    if other:
+        print(f'error: {args.out} holds {len(other)} bag(s) recorded with the grasp assist '
+              f'{"on" if assist == "false" else "off"} (e.g. {other[0]}); record into another folder, or '
+              f'{"drop" if assist == "false" else "add"} --no-grasp-assist to resume it', file=sys.stderr)
+        return 2
     todo = [j for j in todo_all if j.name not in done]
     print(f'{len(todo_all)} demonstrations: {len(todo_all) - len(todo)} already recorded, {len(todo)} to go, '
           f'{args.workers} worker(s) -> {args.out}')

@@ -93,7 +93,12 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         optimizer.load_state_dict(state['optimizer'])
         start_epoch, history = state['epoch'], list(state['history'])
         log(f'resuming from epoch {start_epoch} (loss {history[-1]["loss"]:.5f})' if history else 'resuming')
+    else:
+        (out / BEST).unlink(missing_ok=True)      # a fresh run: an older run's best network is not this one's
     best = BestSoFar.of(history)
+    if validate is not None and best.exhausted(cfg.patience):
+        log(f'{best.exhausted(cfg.patience)}; nothing to resume')
+        return history
     csv_path = out / 'train_log.csv'
     new_csv = not csv_path.exists() or not resume
     with open(csv_path, 'w' if new_csv else 'a', newline='') as f:
@@ -117,7 +122,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
             history.append({'epoch': epoch + 1, 'loss': loss, 'seconds': seconds})
             last = epoch + 1 == cfg.epochs
             rms = ''
-            if validate is not None and ((epoch + 1) % cfg.validate_every == 0 or last):
+            if validate is not None and ((epoch + 1) % max(cfg.validate_every, 1) == 0 or last):
                 history[-1]['validation_rms'] = value = float(validate(model))
                 rms = f'{value:.6f}'
                 if best.offer(value, epoch + 1):
