@@ -189,7 +189,7 @@ class Demonstrator:
     def keyframes(self, verb: str, noun: str, side: str, rng) -> list[Keyframe]:
         """The verb's keyframes for ``noun`` (relative to where it is now), with seeded variability."""
         spec = obj.OBJECTS[noun]
-        p, _ = self.sim.object_pose(noun)
+        p, quat = self.sim.object_pose(noun)
         x, y = p[0], p[1]
         table = obj.TABLE_TOP_Z
         top = table + spec.height
@@ -249,7 +249,6 @@ class Demonstrator:
                     k(95, (hand[0], hand[1], hand[2] + 0.04), pose, palm, fingers, torso=True)]
         # grasp and lift: see Grip
         g = GRIPS.get(noun, Grip())
-        _, quat = self.sim.object_pose(noun)
         yaw = np.arctan2(2 * (quat[3] * quat[2] + quat[0] * quat[1]), 1 - 2 * (quat[1] ** 2 + quat[2] ** 2))
         gx, gy = x + g.point * np.cos(yaw), y + g.point * np.sin(yaw)
         depth = r if g.depth is None else g.depth

@@ -80,7 +80,8 @@ def observe(sim, trace: Trace, noun: str, side: str) -> None:
     centre = p + np.array([0, 0, obj.OBJECTS[noun].height / 2])
     trace.object_path.append(p)
     trace.object_centre.append(centre)
-    trace.touched.append(bool(sim.robot_contacts(noun)))
+    links = sim.robot_contacts(noun)
+    trace.touched.append(bool(links))
     trace.palm_distance.append(float(np.linalg.norm(sim.palm_position(side) - centre)))
     _, orn = sim.link_pose(f'{side}_hand')
     # An extended index points along the hand's finger axis (-x of the right hand link, +x of the left).
@@ -89,16 +90,16 @@ def observe(sim, trace: Trace, noun: str, side: str) -> None:
     trace.index_tip.append(distal + 0.025 * direction)
     trace.index_dir.append(direction)
     trace.hand_gap.append(sim.hand_gap(noun, side))
-    trace.hand_touched.append(bool(sim.hand_contacts(noun, side)))
+    trace.hand_touched.append(any(link.startswith(f'{side}_hand') for link in links))
     q = sim.joint_positions()
     trace.index_extended.append(bool(q[INDEX[f'{side}_index_proximal']] < INDEX_EXTENDED[0]
                                      and q[INDEX[f'{side}_index_distal']] < INDEX_EXTENDED[1]))
-    trace.holding.append(holds(sim, noun, side))
+    trace.holding.append(holds(sim, noun, side, q))
 
 
-def holds(sim, noun: str, side: str) -> bool:
+def holds(sim, noun: str, side: str, q=None) -> bool:
     """The ``side`` hand holds ``noun``: by grasp assist, or (assist off) pinched by thumb and finger."""
-    return sim.held_object(side) == noun or sim.pinched(noun, side)
+    return sim.held_object(side) == noun or sim.pinched(noun, side, q)
 
 
 def criteria(trace: Trace) -> dict[str, bool]:

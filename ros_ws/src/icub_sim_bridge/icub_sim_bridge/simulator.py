@@ -362,13 +362,14 @@ class ICubSim:
         cosines = np.asarray(thumb) @ np.asarray(finger).T
         return float(np.degrees(np.arccos(np.clip(cosines.min(), -1.0, 1.0))))
 
-    def pinched(self, name: str, side: str) -> bool:
-        """The ``side`` hand, closed, pinches ``name`` between the thumb and an opposing finger."""
-        return self.closure(side) >= GRASP_CLOSURE and self.pinch_angle(name, side) > PINCH_ANGLE
+    def pinched(self, name: str, side: str, q: np.ndarray | None = None) -> bool:
+        """The ``side`` hand, closed, pinches ``name`` between the thumb and an opposing finger (``q``: the
+        joint positions, if read already)."""
+        return self.closure(side, q) >= GRASP_CLOSURE and self.pinch_angle(name, side) > PINCH_ANGLE
 
-    def closure(self, side: str) -> float:
+    def closure(self, side: str, q: np.ndarray | None = None) -> float:
         """Measured mean of the ``side`` hand's thumb, index and middle proximal joints (rad)."""
-        q = self.joint_positions()
+        q = self.joint_positions() if q is None else q
         return float(np.mean([q[INDEX[f'{side}_{m}']] for m in ('thumb_proximal', 'index_proximal',
                                                                    'middle_proximal')]))
 
@@ -377,8 +378,9 @@ class ICubSim:
 
     def _update_grasps(self) -> None:
         c = self.client
+        q = self.joint_positions()
         for side in ('l', 'r'):
-            closure = self.closure(side)
+            closure = self.closure(side, q)
             if side in self._grasps:
                 cid, name, rel_p, rel_o = self._grasps[side]
                 want = c.multiplyTransforms(*self._hand_frame(side), rel_p, rel_o)[0]

@@ -1,5 +1,6 @@
 """`make docs` writes the README's numbers from the results it measured, and only between its markers."""
-from mtrnn_lang.cli.docs import BEGIN, END, rewrite_block, teacher_summary, where_it_stands
+from mtrnn_lang.cli.docs import BEGIN, END, rewrite_block, where_it_stands
+from mtrnn_lang.demos.recording import teacher_summary
 
 VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point', 'grasp', 'lift']
 

@@ -40,9 +40,10 @@ def add_arguments(parser):
 
 def run(args) -> int:
     from .. import SHIPPED_CHECKPOINT
+    from ..demos.recording import MANIFEST, read_manifest, teacher_summary
     from . import demo, evaluate, record
-    if not (args.data / 'manifest.jsonl').exists():
-        print(f'error: {args.data} has no manifest.jsonl; record the demonstrations first (make record)')
+    if not (args.data / MANIFEST).exists():
+        print(f'error: {args.data} has no {MANIFEST}; record the demonstrations first (make record)')
         return 2
     if args.from_results:
         return write_block(args.readme, json.loads((args.docs / 'results.json').read_text()), args.docs)
@@ -51,21 +52,19 @@ def run(args) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     results = {'checkpoint': _relative(checkpoint), 'data': str(args.data)}
 
-    rows = [json.loads(line) for line in (args.data / 'manifest.jsonl').read_text().splitlines() if line]
-    results['teacher'] = teacher_summary(rows)
+    results['teacher'] = teacher_summary(read_manifest(args.data))
     print('teacher, grasp and lift again with the grasp assist off ...')
     off = args.out / 'teacher_no_assist'
     shutil.rmtree(off, ignore_errors=True)     # measured anew: `record` would resume an older teacher's bags
     record.run(argparse.Namespace(out=off, verbs=['grasp', 'lift'], nouns=None, locations=None, workers=2,
                                   seed=0, dictionary='9x9', dictionary_file=None, no_grasp_assist=True,
                                   quiet=True))
-    off_rows = [json.loads(line) for line in (off / 'manifest.jsonl').read_text().splitlines() if line]
-    results['teacher_no_assist'] = teacher_summary(off_rows)['by_verb']
+    results['teacher_no_assist'] = teacher_summary(read_manifest(off))['by_verb']
 
     network = args.out / 'network.json'
     evaluate.run(argparse.Namespace(run=checkpoint, data=args.data, physics='all', decode=None, json=network))
     results['network'] = json.loads(network.read_text())
-    eval_dir = Path('out') / 'eval' / checkpoint.stem if checkpoint.is_file() else checkpoint / 'eval'
+    eval_dir = evaluate.output_dir(checkpoint)
     for group in ('trained', 'validation', 'held_out'):
         source = eval_dir / f'confusion_{group}.png'
         if source.exists():
@@ -73,7 +72,8 @@ def run(args) -> int:
     (args.docs / 'trajectories_set1.png').write_bytes((eval_dir / 'trajectories.png').read_bytes())
 
     location = demo.DEMO_LOCATION if args.location is None else args.location
-    results['pictures'] = pictures(checkpoint, results['network'], args.data, args.docs, location)
+    outcomes = json.loads((eval_dir / 'physics.json').read_text())
+    results['pictures'] = pictures(checkpoint, results['network'], outcomes, args.docs, location)
     results['claims'] = claims(checkpoint, args.data, args.docs)
     (args.docs / 'results.json').write_text(json.dumps(results, indent=1) + '\n')
     return write_block(args.readme, results, args.docs)
@@ -104,21 +104,9 @@ def rewrite_block(text: str, block: str) -> str:
     return head + BEGIN + '\n' + block + END + tail
 
 
-def teacher_summary(rows: list[dict]) -> dict:
-    """Achieved and total, and per verb: achieved, held at some tick, the verbs whose criteria held."""
-    from icub_sim_bridge.effects import VERBS
-    by_verb = {}
-    for verb in VERBS:
-        mine = [r for r in rows if r['verb'] == verb]
-        if mine:
-            by_verb[verb] = {'achieved': sum(r['achieved'] for r in mine), 'total': len(mine),
-                             'held': sum(r.get('held', False) for r in mine),
-                             'criteria_met': {v: sum(v in r.get('criteria_met', []) for r in mine) for v in VERBS}}
-    return {'achieved': sum(r['achieved'] for r in rows), 'total': len(rows), 'by_verb': by_verb}
-
-
-def pictures(checkpoint: Path, network: dict, data: Path, docs: Path, location: int) -> dict:
-    """Frame strips of the network lifting the ball at ``location`` and of one achieved held-out action."""
+def pictures(checkpoint: Path, network: dict, outcomes: list[dict], docs: Path, location: int) -> dict:
+    """Frame strips of the network lifting the ball at ``location`` and of one achieved held-out action
+    (of ``outcomes``, evaluate's physics.json)."""
     from icub_sim_bridge.demonstrator import Demonstrator
     from icub_sim_bridge.pictures import frame_strip, write_png
     from icub_sim_bridge.simulator import ICubSim
@@ -130,8 +118,6 @@ def pictures(checkpoint: Path, network: dict, data: Path, docs: Path, location: 
     d = dictionary.load('9x9')
     controller = MTRNNController(checkpoint if checkpoint.is_file() else selected(checkpoint))
     shown = {}
-    outcomes = json.loads((Path('out') / 'eval' / checkpoint.stem / 'physics.json').read_text()) \
-        if checkpoint.is_file() else json.loads((checkpoint / 'eval' / 'physics.json').read_text())
     held_out = {tuple(p) for p in network.get('held_out_pairs', [])}
     example = next((o for o in outcomes if o['achieved'] and (o['verb'], o['noun']) in held_out), None)
     wanted = [('lift', 'ball', location, 'lift_ball.png')]
@@ -165,8 +151,8 @@ def claims(checkpoint: Path, data: Path, docs: Path) -> list[dict]:
     ds = load(data, dictionary.load('9x9'))
     cf, cs = paper.context_trajectories(model, codec, ds)
     plots.pca_contexts(cf, cs, ds, docs / 'pca_set1.png')
-    from ..experiments.report import _claim_value
-    return [{'claim': c['claim'], 'measure': c['measure'], 'value': _claim_value(c['value']), 'held': bool(c['held'])}
+    from ..experiments.report import claim_value
+    return [{'claim': c['claim'], 'measure': c['measure'], 'value': claim_value(c['value']), 'held': bool(c['held'])}
             for c in paper.claims(cf, cs, ds)]
 
 

@@ -50,10 +50,9 @@ def run(args) -> int:
         meta = state.get('meta') or {}
         info = {'dataset': meta.get('dataset', '9x9'), 'holdout': meta.get('holdout', 'none'),
                 'validation_pairs': (meta.get('split') or {}).get('validation', [])}
-        out = Path('out') / 'eval' / args.run.stem
     else:
         info = json.loads((args.run / 'run.json').read_text())
-        out = args.run / 'eval'
+    out = output_dir(args.run)
     d = dictionary.load(info['dataset'])
     ds = load(args.data, d)
     validation = {tuple(p) for p in info.get('validation_pairs', [])}
@@ -98,6 +97,11 @@ def run(args) -> int:
         print(f'results in {args.json}')
     print(f'plots and numbers in {out}')
     return 0
+
+
+def output_dir(run: Path) -> Path:
+    """Where `evaluate` writes for ``run``: RUN/eval for a run folder, out/eval/NAME for a checkpoint file."""
+    return Path('out') / 'eval' / run.stem if run.is_file() else run / 'eval'
 
 
 def physics_report(checkpoint, part, d, name: str, out: Path) -> tuple[dict, list[dict]]:

@@ -28,17 +28,16 @@ def add_arguments(parser):
 def print_teacher_table(rows) -> None:
     """Per verb: achieved, held at some tick, and which verbs' criteria its demonstrations met (confusion)."""
     from icub_sim_bridge.effects import VERBS
-    verbs = [v for v in VERBS if any(r['verb'] == v for r in rows)]
-    if not verbs:
+
+    from ..demos.recording import teacher_summary
+    by_verb = teacher_summary(rows)['by_verb']
+    if not by_verb:
         return
     short = {v: v.replace('slide ', 's.') for v in VERBS}
     print(f'{"commanded":>12} {"achieved":>9} {"held":>5}  criteria met: ' + ' '.join(f'{short[v]:>7}' for v in VERBS))
-    for verb in verbs:
-        mine = [r for r in rows if r['verb'] == verb]
-        met = {v: sum(v in r.get('criteria_met', []) for r in mine) for v in VERBS}
-        achieved, held = sum(r['achieved'] for r in mine), sum(r.get('held', False) for r in mine)
-        counts = ' '.join(f'{met[v]:>7}' for v in VERBS)
-        print(f'{verb:>12} {achieved:>4}/{len(mine):<4} {held:>5}                {counts}')
+    for verb, v in by_verb.items():
+        counts = ' '.join(f'{v["criteria_met"][c]:>7}' for c in VERBS)
+        print(f'{verb:>12} {v["achieved"]:>4}/{v["total"]:<4} {v["held"]:>5}                {counts}')
 
 
 def run(args) -> int:

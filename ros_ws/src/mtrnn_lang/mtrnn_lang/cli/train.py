@@ -47,6 +47,7 @@ def run(args) -> int:
     from ..language import dictionary
     from ..learning.checkpoint import CHECKPOINT, selected, ship_checkpoint
     from ..learning.recipe import SplitMismatch, fit, prepare, split_of, split_overrides
+    from ..learning.training import BestSoFar
 
     d = dictionary.load(args.dataset)
     try:
@@ -102,11 +103,11 @@ def run(args) -> int:
         took = f' after {seconds:.0f} s ({seconds / 60:.1f} min) of training' if seconds is not None else ''
         print(f'final loss {history[-1]["loss"]:.4f} at epoch {history[-1]["epoch"]}{took}; '
               f'checkpoint {args.out / CHECKPOINT}')
-        checks = [h for h in history if 'validation_rms' in h]
-        if checks:
-            best = min(checks, key=lambda h: h['validation_rms'])
-            print(f'lowest validation RMS {best["validation_rms"]:.4f} at epoch {best["epoch"]} '
-                  f'({len(checks)} checks): {selected(args.out)}, the network evaluate and --ship use')
+        best = BestSoFar.of(history)
+        if best.epoch:
+            checks = sum('validation_rms' in h for h in history)
+            print(f'lowest validation RMS {best.rms:.4f} at epoch {best.epoch} '
+                  f'({checks} checks): {selected(args.out)}, the network evaluate and --ship use')
     if args.ship:
         path = ship_checkpoint(selected(args.out), args.ship)
         print(f'shipped {path} ({path.stat().st_size / 1e6:.1f} MB)')

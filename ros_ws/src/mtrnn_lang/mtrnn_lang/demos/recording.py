@@ -95,6 +95,25 @@ def write_manifest(out: Path) -> list[dict]:
     return rows
 
 
+def read_manifest(out: Path) -> list[dict]:
+    """The rows of ``out/manifest.jsonl`` (what `record` wrote)."""
+    return [json.loads(line) for line in (Path(out) / MANIFEST).read_text().splitlines() if line]
+
+
+def teacher_summary(rows: list[dict]) -> dict:
+    """Manifest rows summed: achieved and total, and per verb achieved, total, how many held the object at
+    some tick, and how many met each verb's criterion (a row of the teacher's confusion matrix)."""
+    from icub_sim_bridge.effects import VERBS
+    by_verb = {}
+    for verb in VERBS:
+        mine = [r for r in rows if r['verb'] == verb]
+        if mine:
+            by_verb[verb] = {'achieved': sum(r['achieved'] for r in mine), 'total': len(mine),
+                             'held': sum(r.get('held', False) for r in mine),
+                             'criteria_met': {v: sum(v in r.get('criteria_met', []) for r in mine) for v in VERBS}}
+    return {'achieved': sum(r['achieved'] for r in rows), 'total': len(rows), 'by_verb': by_verb}
+
+
 class Recorder:
     """Records jobs with one simulator (one per worker process)."""
 

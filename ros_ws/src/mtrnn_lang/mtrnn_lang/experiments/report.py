@@ -212,7 +212,7 @@ def _figures(root, plan, by, datasets, figures) -> list[str]:
            '![PCA](figures/pca_contexts.png)', '', '## The paper\'s qualitative claims', '']
     rows = []
     for c in paper.claims(cf, cs, ds):
-        rows.append([c['claim'], c['measure'], _claim_value(c['value']), 'held' if c['held'] else 'not held'])
+        rows.append([c['claim'], c['measure'], claim_value(c['value']), 'held' if c['held'] else 'not held'])
     return md + _table(['claim', 'measure', 'ours', 'verdict'], rows)
 
 
@@ -221,7 +221,7 @@ def _held(ho, ds):
     return held_out(ho, ds.dictionary)
 
 
-def _claim_value(v) -> str:
+def claim_value(v) -> str:
     if isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()):
         return '; '.join(f'{layer}: ' + ', '.join(f'{g} {x:.2f}' for g, x in d.items()) for layer, d in v.items())
     return ', '.join(f'{k} {x:.2f}' if isinstance(x, float) else f'{k} {x}' for k, x in v.items())
