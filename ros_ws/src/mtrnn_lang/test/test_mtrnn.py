@@ -331,6 +331,21 @@ def test_the_bf16_pass_stays_within_its_tolerance_of_float64():
         assert fp32_error < 1e-5 < error / 100, (name, fp32_error, error)
 
 
+def test_the_bf16_pass_weight_helpers_equal_their_tensor_ops():
+    """The kernel's one-pass weight operands and weight gradient are the tensor ops they replace, bit for bit:
+    (W * mask) and (W * mask * outer(1/tau, scale)) transposed, in bf16; product * mask * 1/tau in float32.
+    n = 75 is not a multiple of the kernel's 32-row blocks."""
+    _require_kernel()
+    g = torch.Generator().manual_seed(2)
+    n = 75
+    w, k, scale = torch.randn(n, n, generator=g), torch.rand(n, generator=g), torch.rand(n, generator=g)
+    mask = (torch.rand(n, n, generator=g) > 0.3).float()
+    wm, wk_t = kernel.get().weights_bf16(w, mask, k, scale)
+    assert torch.equal(wm, (w * mask).to(torch.bfloat16))
+    assert torch.equal(wk_t, (w * mask * torch.outer(k, scale)).T.contiguous().to(torch.bfloat16))
+    product = torch.randn(n, n, generator=g).to(torch.bfloat16)
+    assert torch.equal(kernel.get().masked_gradient(product, mask, k), torch.mul(product, mask * k[:, None]))
+
 def test_precision_choices_and_what_cannot_run():
     from mtrnn_lang.learning import precision
     from mtrnn_lang.learning.training import training_device

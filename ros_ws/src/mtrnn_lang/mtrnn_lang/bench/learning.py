@@ -84,6 +84,7 @@ def mtrnn_figures(steps: int = 100, repeats: int = 3, gap_epochs: int = 40) -> l
     - mtrnn.epoch_seconds: one epoch as `mtrnn-lang train` runs it (TrainConfig's batch, Adam) in the
       default precision (precision.resolve('auto'): bf16 where the CPU has bfloat16 units);
     - mtrnn.speedup_vs_fp32: the same epoch in fp32 over the default one;
+    - mtrnn.speedup_ceiling: the fp32 pass's floor over the default one's, the most the speedup could be;
     - mtrnn.epoch_vs_matmul_floor: the default epoch against the floor, the pass's own products at its
       precision and as it runs them (in bf16 on weights reordered once per minibatch): per minibatch the
       T-1 forward products (batch x N) @ (N x N), the T-2 products of the adjoint, and the one
@@ -117,30 +118,32 @@ def mtrnn_figures(steps: int = 100, repeats: int = 3, gap_epochs: int = 40) -> l
     n = cfg.size
     batch = tcfg.batch or sequences
     sizes = [min(batch, sequences - start) for start in range(0, sequences, batch)]
-    dtype = torch.bfloat16 if default == 'bf16' else torch.float32
-    w = torch.randn(n, n).to(dtype)
-    operands = {b: (torch.randn(b, n).to(dtype), torch.randn(b, n).to(dtype),
-                    torch.randn(b * (steps - 1), n).to(dtype), torch.randn(b * (steps - 1), n).to(dtype))
-                for b in set(sizes)}
+    def floor_in(precision):
+        """The pass's own products at ``precision``, as it runs them: in bf16 on weights reordered once per
+        minibatch for oneDNN (bptt_kernel.cpp), in fp32 through at::mm."""
+        dtype = torch.bfloat16 if precision == 'bf16' else torch.float32
+        w = torch.randn(n, n).to(dtype)
+        operands = {b: (torch.randn(b, n).to(dtype), torch.randn(b, n).to(dtype),
+                        torch.randn(b * (steps - 1), n).to(dtype), torch.randn(b * (steps - 1), n).to(dtype))
+                    for b in set(sizes)}
+        packs = dtype == torch.bfloat16 and hasattr(torch.ops.mkldnn, '_reorder_linear_weight')
 
-    packs = dtype == torch.bfloat16 and hasattr(torch.ops.mkldnn, '_reorder_linear_weight')
+        def product(b):
+            if not packs:
+                return lambda x: x @ w
+            packed = torch.ops.mkldnn._reorder_linear_weight(w.T.contiguous(), b)
+            return lambda x: torch.ops.mkldnn._linear_pointwise(x, packed, None, 'none', [], '')
 
-    def product(b):
-        """x @ w as the pass multiplies: bf16 weights reordered once per minibatch for oneDNN (bptt_kernel.cpp)."""
-        if not packs:
-            return lambda x: x @ w
-        packed = torch.ops.mkldnn._reorder_linear_weight(w.T.contiguous(), b)
-        return lambda x: torch.ops.mkldnn._linear_pointwise(x, packed, None, 'none', [], '')
-
-    def floor_run():
-        for b in sizes:
-            x, g, xs, gs = operands[b]
-            forward, adjoint = product(b), product(b)
-            for _ in range(steps - 1):
-                forward(x)       # forward: W x(t)
-            for _ in range(steps - 2):
-                adjoint(g)       # the adjoint: g(t+1) W
-            gs.T @ xs            # the weight gradient, over all steps at once
+        def run():
+            for b in sizes:
+                x, g, xs, gs = operands[b]
+                forward, adjoint = product(b), product(b)
+                for _ in range(steps - 1):
+                    forward(x)       # forward: W x(t)
+                for _ in range(steps - 2):
+                    adjoint(g)       # the adjoint: g(t+1) W
+                gs.T @ xs            # the weight gradient, over all steps at once
+        return run
 
     def fresh(precision, train_cfg=tcfg):
         """A network at its initialisation (MTRNNConfig.seed: the same each time) and its optimiser."""
@@ -153,13 +156,13 @@ def mtrnn_figures(steps: int = 100, repeats: int = 3, gap_epochs: int = 40) -> l
         train_epoch(model, opt, targets, train_cfg, 0, entropy)   # warm-up: buffers, kernel, oneDNN
         return lambda: train_epoch(model, opt, targets, train_cfg, 0, entropy)
     full = dataclasses.replace(tcfg, batch=0)     # the paper's full batch: bf16 gains more on larger products
-    runs = {'epoch': epoch_in(default), 'fp32': epoch_in('fp32'), 'floor': floor_run,
-            'full': epoch_in(default, full), 'full_fp32': epoch_in('fp32', full)}
+    runs = {'epoch': epoch_in(default), 'fp32': epoch_in('fp32'), 'floor': floor_in(default),
+            'fp32_floor': floor_in('fp32'), 'full': epoch_in(default, full), 'full_fp32': epoch_in('fp32', full)}
     times = {name: [] for name in runs}
     for _ in range(repeats):                      # alternated, best of each
         for name, run in runs.items():
             times[name].append(_timed(run))
-    epoch, fp32_epoch, floor, full_epoch, full_fp32_epoch = (min(times[name]) for name in runs)
+    epoch, fp32_epoch, floor, fp32_floor, full_epoch, full_fp32_epoch = (min(times[name]) for name in runs)
     fused = kernel.get() is not None
     if fused:
         with kernel.disabled():
@@ -186,6 +189,9 @@ def mtrnn_figures(steps: int = 100, repeats: int = 3, gap_epochs: int = 40) -> l
                       '; the fused kernel did not build: PyTorch-ops pass')),
             Figure('mtrnn.speedup_vs_fp32', fp32_epoch / epoch, 'x', '>= 4',
                    f'fp32 epoch {fp32_epoch:.3f} s / {default} epoch {epoch:.3f} s, side by side'),
+            Figure('mtrnn.speedup_ceiling', fp32_floor / floor, 'x', '',
+                   f'the most {default} can gain over fp32 here: fp32 products {fp32_floor:.3f} s / {default} '
+                   f'products {floor:.3f} s, each pass at its floor'),
             Figure('mtrnn.speedup_vs_fp32_full_batch', full_fp32_epoch / full_epoch, 'x', '',
                    f'the same at batch 0 (all {sequences} sequences in one): fp32 {full_fp32_epoch:.3f} s / '
                    f'{default} {full_epoch:.3f} s'),

@@ -103,14 +103,18 @@ class BPTT(torch.autograd.Function):
         batch = targets.shape[0] if index is None else index.numel()
         _, steps, io = targets.shape
         n = W.shape[0]
-        wm = W * mask                                    # the masked weights, kept for backward
-        wt = wm.T
         rows = targets.new_empty(0, dtype=torch.int64) if index is None else index.contiguous()
         mixed = precision == 'bf16'
         if mixed and (fused is None or targets.dtype != torch.float32):
             raise ValueError('the bf16 training pass needs the fused kernel and float32 CPU targets with contiguous '
                              f'units (kernel {"built" if kernel.get() else "not built"}, targets {targets.dtype} on '
                              f'{targets.device}, unit stride {targets.stride(-1)}); train with precision fp32')
+        if mixed:   # both bf16 operands in one pass over W: the masked weights and the adjoint's wk (backward)
+            wm, wk_t = fused.weights_bf16(W, mask, inv_tau, _adjoint_scale(W, r, io))
+            wt, wk = wm.T, wk_t.T                        # wk stored transposed, as oneDNN takes it
+        else:
+            wm = W * mask                                # the masked weights, kept for backward
+            wt, wk = wm.T, None
         shapes = dict(X=(steps - 1, batch, n), Y=(steps - 1, batch, io), G=(steps - 1, batch, n))
         if fused is None:                                # the Python pass's scratch
             shapes.update(U=(steps, batch, n), pre=(batch, n), P=(steps - 1, batch, io), S=(steps - 1, batch, n - io))
@@ -125,15 +129,14 @@ class BPTT(torch.autograd.Function):
         if fused is not None:
             bounds = _bounds(groups)                     # the SOM groups, as the kernel reads them (backward too)
             rates = r.expand(io).contiguous() if torch.is_tensor(r) else targets.new_full((io,), float(r))
-            cross_rows = fused.forward(wt.to(torch.bfloat16) if mixed else wt, b, context0, targets, rows, inv_tau,
-                                       rates, bounds, X, Y, LP, ROWS_PER_TASK)
+            cross_rows = fused.forward(wt, b, context0, targets, rows, inv_tau, rates, bounds, X, Y, LP, ROWS_PER_TASK)
             for written in (X, Y):                       # through raw pointers: autograd's version check must see it
                 torch.autograd.graph.increment_version(written)
             cross = (-cross_rows.sum() / batch).to(targets.dtype)
         else:
             cross = _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP)
         log_pred = LP.transpose(0, 1) if LP.dim() == 3 else None
-        ctx.save_for_backward(wm, mask, inv_tau, targets, rows, X, Y)
+        ctx.save_for_backward(wk if mixed else wm, mask, inv_tau, targets, rows, X, Y)
         ctx.r, ctx.groups, ctx.lease, ctx.bufs, ctx.fused, ctx.bounds = r, groups, lease, buf, fused, bounds
         ctx.mixed = mixed
         if log_pred is not None:
@@ -147,23 +150,23 @@ class BPTT(torch.autograd.Function):
             if ctx.lease is not None:
                 ctx.lease.held = False
             return (None,) * 12
-        wm, mask, inv_tau, targets, rows, X, Y = ctx.saved_tensors
+        weights, mask, inv_tau, targets, rows, X, Y = ctx.saved_tensors   # wk (bf16) for the mixed pass, else wm
         r, groups, lease = ctx.r, ctx.groups, ctx.lease
         batch, io = Y.shape[1], Y.shape[2]
-        n = wm.shape[0]
+        n = weights.shape[0]
         keep = 1 - inv_tau
-        scale = wm.new_ones(n)
-        scale[:io] = 1 - r                               # x_io = (1 - r) y + r y*
-        wk = wm * torch.outer(inv_tau, scale)            # dx(t) = g(t+1) @ wk
         G = ctx.bufs['G']                                # G[t] = g(t+1) = dL/du(t+1)
         c = grad_cross / batch
         flat_g = G.reshape(-1, n)
         if ctx.mixed:
+            wk = weights                                 # dx(t) = g(t+1) @ wk, in bf16
             g1, gsum = ctx.bufs['g1'], ctx.bufs['gsum']
-            ctx.fused.backward(wk.to(torch.bfloat16), keep, targets, rows, X, Y, ctx.bounds, float(c), G, g1, gsum,
-                               ROWS_PER_TASK)
+            ctx.fused.backward(wk, keep, targets, rows, X, Y, ctx.bounds, float(c), G, g1, gsum, ROWS_PER_TASK)
             grad_b = gsum.sum(0) * inv_tau
+            wk_ctx = wk[:, io:].float()
         else:
+            wk = weights * torch.outer(inv_tau, _adjoint_scale(weights, r, io))   # dx(t) = g(t+1) @ wk
+            wk_ctx = wk[:, io:]
             if ctx.fused is not None:
                 none = G.new_empty(0)
                 ctx.fused.backward(wk, keep, targets, rows, X, Y, ctx.bounds, float(c), G, none, none, ROWS_PER_TASK)
@@ -171,13 +174,25 @@ class BPTT(torch.autograd.Function):
                 _backward_steps(wk, keep, targets, X, Y, groups, c, ctx.bufs)
             g1 = G[0]                                    # g(1); g(0) counts only for the initial context state
             grad_b = flat_g.sum(0) * inv_tau
-        x0 = X[0, :, io:].to(wk.dtype)
-        grad_c0 = g1[:, io:] * keep[io:] + (g1 @ wk[:, io:]) * torch.mul(x0, 1 - x0)
+        x0 = X[0, :, io:].to(wk_ctx.dtype)
+        grad_c0 = g1[:, io:] * keep[io:] + (g1 @ wk_ctx) * torch.mul(x0, 1 - x0)
         # dW: one product over all steps (in bf16 for the mixed pass, accumulated in float32 by oneDNN).
-        grad_w = torch.mul(flat_g.T @ X.reshape(-1, n), mask * inv_tau[:, None])   # in wk's dtype
+        product = flat_g.T @ X.reshape(-1, n)
+        if ctx.mixed:
+            grad_w = ctx.fused.masked_gradient(product, mask, inv_tau)   # float32
+        else:
+            grad_w = torch.mul(product, mask * inv_tau[:, None])
         if lease is not None:
             lease.held = False
         return grad_w, grad_b, grad_c0, None, None, None, None, None, None, None, None, None
+
+
+def _adjoint_scale(like: torch.Tensor, r, io: int) -> torch.Tensor:
+    """Per input unit, the factor by which x depends on the unit's prediction: 1 - r on IO units
+    (x_io = (1 - r) y + r y*), 1 on context units."""
+    scale = like.new_ones(like.shape[0], dtype=torch.float32 if like.dtype == torch.bfloat16 else like.dtype)
+    scale[:io] = 1 - r
+    return scale
 
 
 def minibatch(targets: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:

@@ -80,7 +80,24 @@ struct Rows {
       : base(static_cast<T*>(t.data_ptr())), stride(t.stride(0)), index(rows) {
     TORCH_CHECK(t.dim() == 2 && t.stride(1) == 1, "bptt_kernel: expected (rows, units) with contiguous units");
   }
+  Rows(T* at, int64_t row_stride, const int64_t* rows = nullptr) : base(at), stride(row_stride), index(rows) {}
   T* operator[](int64_t i) const { return base + (index ? index[i] : i) * stride; }
+};
+
+// A (steps, rows, units) tensor, or (rows, steps, units) given ``step_dim`` 1, whose units are contiguous:
+// step t's rows by pointer arithmetic (a tensor's select per step and buffer costs a microsecond each, 15
+// per step of a minibatch).
+template <typename T>
+struct Steps {
+  T* base;
+  int64_t step_stride, row_stride;
+  Steps(const torch::Tensor& t, int64_t step_dim = 0)
+      : base(static_cast<T*>(t.data_ptr())), step_stride(t.stride(step_dim)), row_stride(t.stride(1 - step_dim)) {
+    TORCH_CHECK(t.dim() == 3 && t.stride(2) == 1, "bptt_kernel: expected (steps, rows, units) with contiguous units");
+  }
+  Rows<T> operator()(int64_t t, const int64_t* index = nullptr) const {
+    return Rows<T>(base + t * step_stride, row_stride, index);
+  }
 };
 
 // bfloat16 as its 16 bits: float -> bf16 rounds to nearest even (vcvtneps2bf16 where the CPU has it);
@@ -154,6 +171,18 @@ struct PackedProduct {
   }
 };
 
+// The next row's data on its way to this core's cache while the current row is computed. The targets and
+// the stored X and Y of a step are read once per step, from rows that are far apart in memory (the
+// minibatch's sequences), and most of both passes' element-wise time was the wait for those loads.
+template <typename T>
+inline void prefetch_row(const T* row, int64_t units) {
+#if defined(__SSE__)
+  const char* p = reinterpret_cast<const char*>(row);
+  const int64_t bytes = units * static_cast<int64_t>(sizeof(T));
+  for (int64_t offset = 0; offset < bytes; offset += 64) _mm_prefetch(p + offset, _MM_HINT_T0);
+#endif
+}
+
 // A stored value as the compute type T: S is T (float32, float64 passes) or bf16_t (the mixed pass).
 template <typename T, typename S>
 inline T load(S v) {
@@ -180,8 +209,8 @@ void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::
   U[0].narrow(1, io, n - io).copy_(context0);
   {
     FlushDenormals flush;
-    Rows<T> first(targets.select(1, 0), index);
-    Rows<S> x0(X[0]);
+    Rows<T> first = Steps<T>(targets, 1)(0, index);
+    Rows<S> x0 = Steps<S>(X)(0);
     for (int64_t i = 0; i < batch; ++i)
       for (int64_t j = 0; j < io; ++j) {
         const T v = first[i][j];                        // a copy does not flush: the first step is flushed here
@@ -195,22 +224,32 @@ void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::
   const int64_t n_groups = static_cast<int64_t>(groups.a.size());
   std::optional<PackedProduct> product;
   if constexpr (mixed) product.emplace(wt, batch);
+  const bool keep_lp = LP.numel() > 0;                  // log y is written only for a caller that wants it
+  const Steps<T> u_at(U), tgt_at(targets, 1), lp_at(keep_lp ? LP : U);
+  const Steps<S> x_at(X), y_at(Y);
+  const std::vector<torch::Tensor> x_steps = X.unbind(0);
   for (int64_t t = 0; t < steps - 1; ++t) {
-    torch::Tensor x_t = X[t], w_x = pre;
-    if constexpr (mixed) w_x = (*product)(x_t, pre);   // W x(t), the bias added in float below
-    else at::addmm_out(pre, b, x_t, wt);                // W x(t) + b
-    Rows<T> u_now(U[t % 2]), u_next(U[(t + 1) % 2]), tgt(targets.select(1, t + 1), index);
-    Rows<S> p(w_x), y(Y[t]);
-    const bool keep_lp = LP.numel() > 0;                // log y is written only for a caller that wants it
-    Rows<T> lp(keep_lp ? LP[t] : U[0]);
+    torch::Tensor w_x = pre;
+    if constexpr (mixed) w_x = (*product)(x_steps[t], pre);   // W x(t), the bias added in float below
+    else at::addmm_out(pre, b, x_steps[t], wt);                // W x(t) + b
+    const Rows<T> u_now = u_at(t % 2), u_next = u_at((t + 1) % 2), tgt = tgt_at(t + 1, index);
+    const Rows<S> p(static_cast<S*>(w_x.data_ptr()), w_x.stride(0)), y = y_at(t);
+    const Rows<T> lp = lp_at(keep_lp ? t : 0);
     const bool more = t + 1 < steps - 1;                // is y(t+1) fed back as part of x(t+1)?
-    Rows<S> x_next(more ? X[t + 1] : X[t]);
-    double* cross = cross_rows[t].data_ptr<double>();
+    const Rows<S> x_next = x_at(more ? t + 1 : t);
+    double* cross = cross_rows.data_ptr<double>() + t * cross_rows.stride(0);
     at::parallel_for(0, batch, grain, [&](int64_t begin, int64_t end) {
       FlushDenormals flush;
       std::vector<T> scratch(mixed ? n : 0);            // x(t+1) in float, before it is rounded to bf16
       std::vector<T> y_row(mixed ? io : 0), lp_row(keep_lp ? 0 : io);   // y(t+1) in float; log y, unkept
+      const auto prefetch = [&](int64_t row) {
+        prefetch_row(tgt[row], io);
+        prefetch_row(y[row], io);                       // lines this row writes
+        if (more) prefetch_row(x_next[row], n);
+      };
+      prefetch(begin);
       for (int64_t i = begin; i < end; ++i) {
+        if (i + 1 < end) prefetch(i + 1);
         T* un = u_next[i];
         const T* uc = u_now[i];
         const S* pi = p[i];
@@ -277,24 +316,34 @@ void backward_impl(const torch::Tensor& wk, const torch::Tensor& keep_t, const t
   if constexpr (mixed) gsum.zero_();
   std::optional<PackedProduct> product;
   if constexpr (mixed) product.emplace(wk, batch);
+  const Steps<T> tgt_at(targets, 1), g_at(mixed ? ping : G);
+  const Steps<S> y_at(Y), x_at(X), stored_at(G);
+  const std::vector<torch::Tensor> g_steps = G.unbind(0);
   // G[s] = g(s + 1) = dL/du(s + 1). Row i of G[s]: the loss gradient at y(s + 1), plus (when s + 1 < T - 1)
   // the leak of g(s + 2) and the derivatives of y(s + 1) and x_ctx(s + 1) applied to dx = g(s + 2) wk.
   for (int64_t s = steps - 2; s >= 0; --s) {
     const bool last = s == steps - 2;
     torch::Tensor g_w = dx;
     if (!last) {
-      if constexpr (mixed) g_w = (*product)(G[s + 1], dx);
-      else at::mm_out(dx, G[s + 1], wk);
+      if constexpr (mixed) g_w = (*product)(g_steps[s + 1], dx);
+      else at::mm_out(dx, g_steps[s + 1], wk);
     }
-    Rows<T> tgt(targets.select(1, s + 1), index);
-    Rows<S> y(Y[s]), x(X[s + 1 < steps - 1 ? s + 1 : s]), d(g_w), stored(G[s]);
-    torch::Tensor g_now = mixed ? ping[s % 2] : G[s], g_then = mixed ? ping[(s + 1) % 2] : G[last ? s : s + 1];
-    Rows<T> g(g_now), g_next(g_then);
+    const Rows<T> tgt = tgt_at(s + 1, index);
+    const Rows<S> y = y_at(s), x = x_at(s + 1 < steps - 1 ? s + 1 : s), stored = stored_at(s);
+    const Rows<S> d(static_cast<S*>(g_w.data_ptr()), g_w.stride(0));
+    const Rows<T> g = mixed ? g_at(s % 2) : g_at(s), g_next = mixed ? g_at((s + 1) % 2) : g_at(last ? s : s + 1);
     T* acc = mixed ? gsum.data_ptr<T>() : nullptr;
     const int64_t acc_stride = mixed ? gsum.stride(0) : 0;
     at::parallel_for(0, batch, grain, [&](int64_t begin, int64_t end) {
       FlushDenormals flush;
+      const auto prefetch = [&](int64_t row) {
+        prefetch_row(tgt[row], io);
+        prefetch_row(y[row], io);
+        if (!last) prefetch_row(x[row] + io, n - io);
+      };
+      prefetch(begin);
       for (int64_t i = begin; i < end; ++i) {
+        if (i + 1 < end) prefetch(i + 1);
         T* gi = g[i];
         const S* yi = y[i];
         const T* ti = tgt[i];
@@ -418,7 +467,90 @@ void backward(torch::Tensor wk, torch::Tensor keep, torch::Tensor targets, torch
   });
 }
 
+static void check_square(const torch::Tensor& t, int64_t n, const char* name) {
+  TORCH_CHECK(t.device().is_cpu() && t.dim() == 2 && t.size(0) == n && t.size(1) == n, "bptt_kernel: ", name,
+              " must be a (n, n) CPU tensor");
+}
+
+// The mixed pass's two weight operands in one pass over the float32 (n, n) W: the masked weights
+// wm = W * mask, and the adjoint's wk = wm * outer(inv_tau, scale), both rounded to bf16, in the layouts their
+// products take as oneDNN weights ((out, in), see PackedProduct): wm as W is, and wk transposed (wk_t[j][i] =
+// wk[i][j]: dx = g wk). Tensor ops take five passes and a transposing copy for the same.
+std::vector<torch::Tensor> weights_bf16(torch::Tensor W, torch::Tensor mask, torch::Tensor inv_tau, torch::Tensor scale) {
+  const int64_t n = W.size(0);
+  check_square(W, n, "W");
+  check_square(mask, n, "mask");
+  TORCH_CHECK(inv_tau.numel() == n && scale.numel() == n && W.scalar_type() == torch::kFloat32 &&
+                  mask.scalar_type() == torch::kFloat32 && inv_tau.scalar_type() == torch::kFloat32 &&
+                  scale.scalar_type() == torch::kFloat32,
+              "bptt_kernel: weights_bf16 takes float32 W and mask, and n float32 inv_tau and scale");
+  W = W.contiguous();
+  mask = mask.contiguous();
+  inv_tau = inv_tau.contiguous();
+  scale = scale.contiguous();
+  auto wm = torch::empty({n, n}, W.options().dtype(torch::kBFloat16));
+  auto wk_t = torch::empty_like(wm);
+  const float *w = W.data_ptr<float>(), *m = mask.data_ptr<float>(), *k = inv_tau.data_ptr<float>(),
+              *sc = scale.data_ptr<float>();
+  auto* out_m = static_cast<bf16_t*>(wm.data_ptr());
+  auto* out_k = static_cast<bf16_t*>(wk_t.data_ptr());
+  constexpr int64_t block = 32;                       // rows of wm (and columns of wk_t) at a time
+  at::parallel_for(0, (n + block - 1) / block, 1, [&](int64_t first, int64_t last) {
+    std::vector<float> row(n), scaled(block * n), column(block);
+    for (int64_t b = first; b < last; ++b) {
+      const int64_t i0 = b * block, rows = std::min(block, n - i0);
+      for (int64_t r = 0; r < rows; ++r) {
+        const int64_t i = i0 + r;
+        const float *wi = w + i * n, *mi = m + i * n;
+        float* si = scaled.data() + r * n;
+#pragma omp simd
+        for (int64_t j = 0; j < n; ++j) {
+          row[j] = wi[j] * mi[j];
+          si[j] = row[j] * (k[i] * sc[j]);
+        }
+        to_bf16_row(row.data(), out_m + i * n, n);
+      }
+      for (int64_t j = 0; j < n; ++j) {               // column j of this block of wk is row j of wk_t
+        for (int64_t r = 0; r < rows; ++r) column[r] = scaled[r * n + j];
+        to_bf16_row(column.data(), out_k + j * n + i0, rows);
+      }
+    }
+  });
+  return {wm, wk_t};
+}
+
+// The weight gradient's last step, in one pass: product (bf16, (n, n)) * mask * inv_tau[row], in float32.
+torch::Tensor masked_gradient(torch::Tensor product, torch::Tensor mask, torch::Tensor inv_tau) {
+  const int64_t n = product.size(0);
+  check_square(product, n, "the product");
+  check_square(mask, n, "mask");
+  TORCH_CHECK(product.scalar_type() == torch::kBFloat16 && mask.scalar_type() == torch::kFloat32 &&
+                  inv_tau.scalar_type() == torch::kFloat32 && inv_tau.numel() == n,
+              "bptt_kernel: masked_gradient takes a bf16 product, a float32 mask and n float32 inv_tau");
+  product = product.contiguous();
+  mask = mask.contiguous();
+  inv_tau = inv_tau.contiguous();
+  auto out = torch::empty({n, n}, mask.options());
+  const auto* p = static_cast<const bf16_t*>(product.data_ptr());
+  const float *m = mask.data_ptr<float>(), *k = inv_tau.data_ptr<float>();
+  float* o = out.data_ptr<float>();
+  at::parallel_for(0, n, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const bf16_t* pi = p + i * n;
+      const float* mi = m + i * n;
+      float* oi = o + i * n;
+#pragma omp simd
+      for (int64_t j = 0; j < n; ++j) oi[j] = from_bf16(pi[j]) * (mi[j] * k[i]);
+    }
+  });
+  return out;
+}
+
 PYBIND11_MODULE(TORCH_EXTENSION_NAME, m) {
+  m.def("weights_bf16", &weights_bf16, "the bf16 pass's masked weights and transposed adjoint weights, in one pass",
+        pybind11::call_guard<pybind11::gil_scoped_release>());
+  m.def("masked_gradient", &masked_gradient, "the bf16 pass's weight gradient, masked and scaled, in float32",
+        pybind11::call_guard<pybind11::gil_scoped_release>());
   // Tensors only, no Python objects: other Python threads run meanwhile.
   m.def("forward", &forward, "MTRNN training pass, forward (fused per step)",
         pybind11::call_guard<pybind11::gil_scoped_release>());

@@ -19,7 +19,7 @@ import warnings
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name('bptt_kernel.cpp')
-FLAGS = ['-O3', '-march=native', '-fopenmp', '-fopenmp-simd']
+FLAGS = ['-O3', '-march=native', '-mprefer-vector-width=512', '-fopenmp', '-fopenmp-simd']
 NAME = 'mtrnn_bptt_kernel'
 STALE_LOCK_S = 600   # a build takes well under a minute: an older lock file is a killed build's
 _state: dict = {}
