@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools test lint demo bench record train docs paper colcon clean
+.PHONY: setup audio-tools test lint demo bench record train levers docs paper colcon clean
 
 setup: $(STAMP) audio-tools
 
@@ -62,6 +62,12 @@ train: setup
 		--stop-relative 0.02 \
 		--ship $(DEMO_CHECKPOINT) $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
+
+# Each lever in docs/levers (one change to the `train` recipe) trained and performed on the validation
+# combinations, with and without measured feedback; the table is docs/levers/README.md. 10-30 min per lever;
+# resumes, and a lever measured before is kept (mtrnn-lang levers --again NAME re-measures it).
+levers: setup
+	$(BIN)/mtrnn-lang levers --data data/demos
 
 # The README's pictures and its "Where it stands" numbers, from the shipped checkpoint (about 10 min).
 docs: setup

@@ -68,3 +68,34 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     replayed = json.loads(sens.read_text())
     assert replayed['0.0']['total'] == replayed['0.15']['total'] == 3
     assert replayed['0.0']['achieved'] == 3 and set(replayed['0.0']['by_verb']) == {'lift', 'push', 'touch'}
+
+
+def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_path, ros_env):
+    """`mtrnn-lang levers`: the make-train recipe (set 1 and its validation combinations held out) with a lever's
+    change, its validation combinations performed with and without measured feedback, the held-out set never
+    reported, and the table rewritten; a measured lever is not measured again."""
+    data = tmp_path / 'demos'
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift',
+                        'touch', '--nouns', 'ball', 'bus', '--locations', '1', '--workers', '2'],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    levers = tmp_path / 'levers'
+    levers.mkdir()
+    (levers / 'small.yaml').write_text('# a small network for a test\nn_fast: 12\nn_slow: 4\nepochs: 3\n')
+    (levers / 'other.yaml').write_text('# not measured in this test\nn_fast: 8\n')
+    args = ['levers', '--data', str(data), '--levers', str(levers), '--runs', str(tmp_path / 'runs')]
+    r = mtrnn_lang(*args, '--only', 'small', env=ros_env, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    found = json.loads((levers / 'small.json').read_text())
+    assert found['changes'] == 'a small network for a test' and found['training']['epochs'] == 3
+    assert len(found['validation_pairs']) == 9 and ['touch', 'bus'] in found['validation_pairs']   # set 1's
+    for key in ('own_predictions', 'feedback'):
+        assert found[key]['total'] == 6 and set(found[key]['by_verb']) == {'touch'}
+    assert set(found['rms']) == {'validation', 'trained'}                     # touch ball (set 1) is not reported
+    table = (levers / 'README.md').read_text()
+    assert '| small | a small network for a test |' in table and '| other | not measured in this test | not measured' \
+        in table
+    r = mtrnn_lang(*args, '--only', 'small', env=ros_env, timeout=60)
+    assert r.returncode == 0 and 'measured before' in r.stdout, r.stdout + r.stderr
+    r = mtrnn_lang(*args, '--only', 'nosuch', env=ros_env, timeout=60)
+    assert r.returncode == 2 and 'no lever nosuch' in r.stdout, r.stdout

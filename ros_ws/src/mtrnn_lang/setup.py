@@ -44,6 +44,7 @@ setup(
             'listen = mtrnn_lang.cli.listen',
             'paper = mtrnn_lang.cli.paper',
             'docs = mtrnn_lang.cli.docs',
+            'levers = mtrnn_lang.cli.levers',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [

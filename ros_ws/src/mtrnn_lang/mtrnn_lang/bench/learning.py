@@ -205,7 +205,7 @@ def mtrnn_figures(steps: int = 100, repeats: int = 3, gap_epochs: int = 40) -> l
 
 
 def _controller_step_ms(model, tcfg) -> float:
-    """One network step and a motor decode, as the controller node does every 50 ms."""
+    """One network step and a motor decode, as the controller node does every 50 ms (ms, best of 5 x 20 steps)."""
     import numpy as np
 
     from som_codec.codec import Codec
@@ -221,10 +221,13 @@ def _controller_step_ms(model, tcfg) -> float:
         ctrl.start(np.full(43, 0.3))
         for _ in range(5):
             ctrl.step()
-        t0 = time.perf_counter()
-        for _ in range(50):
-            ctrl.step()
-        return (time.perf_counter() - t0) / 50 * 1000
+        best = float('inf')
+        for _ in range(5):       # best of 5 runs of 20 steps, as the epochs are timed: best of their repeats
+            t0 = time.perf_counter()
+            for _ in range(20):
+                ctrl.step()
+            best = min(best, (time.perf_counter() - t0) / 20 * 1000)
+        return best
 
 
 def _timed(fn) -> float:

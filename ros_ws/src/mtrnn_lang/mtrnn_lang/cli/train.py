@@ -70,7 +70,7 @@ def run(args) -> int:
         print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
         return 2
     try:
-        network, training = split_overrides(yaml.safe_load(args.config.read_text()) if args.config else {},
+        network, training = split_overrides((yaml.safe_load(args.config.read_text()) or {}) if args.config else {},
                                              str(args.config))
     except ValueError as exc:
         print(f'error: {exc}')

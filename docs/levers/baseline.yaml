@@ -1,0 +1,1 @@
+# the shipped recipe unchanged (`make train`)

@@ -1,0 +1,152 @@
+"""Measure changes to the training recipe (levers) by what the robot then does, on validation combinations.
+
+Each lever is a YAML file of MTRNNConfig/TrainConfig fields in LEVERS
+(default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
+first comment line says what it changes. For each lever: train with the
+`make train` recipe (set 1 and its nine validation combinations held out,
+early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
+interrupted training; then perform the validation combinations at all six
+locations in physics, once on the network's own predictions and once with the
+measured joints fed back (`evaluate --physics validation [--feedback]`). Only
+validation figures are kept (LEVERS/NAME.json): settings are chosen on them,
+and the held-out set is looked at once per recipe, elsewhere. The table of all
+levers is written to LEVERS/README.md. A lever whose JSON exists is not
+measured again (--again NAME re-measures it). About 10-30 minutes per lever on
+2 cores.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import csv
+import json
+from pathlib import Path
+
+import yaml
+
+HOLDOUT, EPOCHS, STOP_RELATIVE = 'set1', 2200, 0.02   # as the Makefile's `train`
+
+
+def add_arguments(parser):
+    parser.add_argument('--data', type=Path, default=Path('data/demos'), help='the recorded demonstrations')
+    parser.add_argument('--levers', type=Path, default=Path('docs/levers'),
+                        help='folder of lever YAML files; results and README.md go here too (default: docs/levers)')
+    parser.add_argument('--runs', type=Path, default=Path('runs'), help='where the trainings go (default: runs)')
+    parser.add_argument('--only', nargs='+', metavar='NAME', help='measure only these levers (file names without .yaml)')
+    parser.add_argument('--again', nargs='+', default=[], metavar='NAME', help='re-measure these levers')
+    parser.add_argument('--table', action='store_true', help='only rewrite LEVERS/README.md from the JSON files')
+
+
+def run(args) -> int:
+    if not args.levers.is_dir():
+        print(f'error: {args.levers} is not a folder of lever YAML files')
+        return 2
+    names = sorted(p.stem for p in args.levers.glob('*.yaml'))
+    unknown = sorted(set(args.only or []) - set(names))
+    if unknown:
+        print(f'error: no lever {", ".join(unknown)} in {args.levers} (there: {", ".join(names)})')
+        return 2
+    if not args.table:
+        for name in args.only or names:
+            if (args.levers / f'{name}.json').exists() and name not in args.again:
+                print(f'{name}: measured before ({args.levers / f"{name}.json"}); --again {name} re-measures it')
+                continue
+            code = measure(name, args)
+            if code:
+                return code
+    write_table(args.levers, names)
+    print(f'table in {args.levers / "README.md"}')
+    return 0
+
+
+def measure(name: str, args) -> int:
+    """Train lever ``name`` with the `make train` recipe, then perform the validation combinations."""
+    from . import evaluate, train
+    run_dir = args.runs / f'lever_{name}'
+    log = args.runs / f'lever_{name}.log'
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    config = args.levers / f'{name}.yaml'
+    print(f'{name}: training into {run_dir} (log {log}) ...', flush=True)
+    with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        code = train.run(argparse.Namespace(   # the Makefile's `train` recipe; a lever's own epochs win
+            data=args.data, out=run_dir, dataset='9x9', holdout=HOLDOUT, validation='auto', config=config,
+            epochs=None if 'epochs' in (yaml.safe_load(config.read_text()) or {}) else EPOCHS, optimizer=None,
+            stop_relative=STOP_RELATIVE, precision=None, device=None, resume=(run_dir / 'checkpoint.pt').exists(),
+            ship=None))
+    if code:
+        print(f'error: training {name} failed ({log})')
+        return code
+    found = {'lever': name, 'changes': description(config),
+             'config': config.read_text(), 'training': training_summary(run_dir)}
+    for feedback in (False, True):
+        report = args.runs / f'lever_{name}{"_feedback" if feedback else ""}.json'
+        print(f'{name}: validation combinations in physics{" with measured feedback" if feedback else ""} ...',
+              flush=True)
+        with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            code = evaluate.run(argparse.Namespace(run=run_dir, data=args.data, physics='validation',
+                                                   feedback=feedback, decode=None, json=report))
+        if code:
+            print(f'error: evaluating {name} failed ({log})')
+            return code
+        result = json.loads(report.read_text())
+        found['epoch'] = result['epoch']
+        found['validation_pairs'] = result['validation_pairs']
+        found['rms'] = {k: v for k, v in result['rms'].items() if k != 'held_out'}   # never the test set's
+        found['feedback' if feedback else 'own_predictions'] = result['physics']['validation']
+    (args.levers / f'{name}.json').write_text(json.dumps(found, indent=1) + '\n')
+    physics = found['own_predictions']
+    print(f'{name}: validation {physics["achieved"]}/{physics["total"]}, with measured feedback '
+          f'{found["feedback"]["achieved"]}/{found["feedback"]["total"]}', flush=True)
+    return 0
+
+
+def description(path: Path) -> str:
+    """The lever's first comment line."""
+    for line in path.read_text().splitlines():
+        if line.startswith('#'):
+            return line.lstrip('# ').strip()
+    return path.stem
+
+
+def training_summary(run_dir: Path) -> dict:
+    """Epochs trained and training seconds, from RUN/train_log.csv."""
+    with open(run_dir / 'train_log.csv') as f:
+        rows = list(csv.DictReader(f))
+    return {'epochs': int(rows[-1]['epoch']), 'seconds': float(rows[-1]['seconds'])} if rows else {}
+
+
+def write_table(folder: Path, names: list[str]) -> None:
+    """LEVERS/README.md: one row per measured lever, the baseline first."""
+    rows = []
+    for name in sorted(names, key=lambda n: (n != 'baseline', n)):
+        path = folder / f'{name}.json'
+        if not path.exists():
+            rows.append(f'| {name} | {description(folder / f"{name}.yaml")} | not measured yet | | | | |')
+            continue
+        r = json.loads(path.read_text())
+        own, fed = r['own_predictions'], r['feedback']
+        rows.append(f'| {name} | {r["changes"]} | {_share(own)} | {_share(fed)} | '
+                    f'{r["rms"]["validation"]["all"]:.4f} | {r["rms"]["trained"]["all"]:.4f} | '
+                    f'{r["epoch"]} of {r["training"]["epochs"]}, {r["training"]["seconds"] / 60:.0f} min |')
+    text = '\n'.join([
+        '# Levers: what each change to the recipe does to the robot\'s behaviour',
+        '',
+        'Written by `mtrnn-lang levers` (`make levers`) from the JSON files beside it; do not edit by hand.',
+        'Every lever is the `make train` recipe (set 1 and its nine validation combinations held out, early',
+        'stopping on the validation RMS) with the change its YAML file makes. "Physics" is the share of the 54',
+        'validation actions (9 combinations at 6 locations) that achieved their verb\'s effect in the simulator,',
+        'the network running on its own predictions (as the paper) or with the measured joints fed back as its',
+        'input. RMS is the closed-loop trajectory error in normalised joint units. The held-out set is not',
+        'measured here. Training time is wall time on the machine that ran it (2 cores, other work beside it).',
+        '',
+        '| lever | change | physics, own predictions | physics, measured feedback | validation RMS | trained RMS | '
+        'epoch kept, time |',
+        '|---|---|---|---|---|---|---|',
+        *rows,
+        '',
+    ])
+    (folder / 'README.md').write_text(text)
+
+
+def _share(group: dict) -> str:
+    return f'{group["achieved"]}/{group["total"]} ({100 * group["achieved"] / group["total"]:.0f}%)'
