@@ -32,7 +32,8 @@ def add_arguments(parser):
     parser.add_argument('--levers', type=Path, default=Path('docs/levers'),
                         help='folder of lever YAML files; results and README.md go here too (default: docs/levers)')
     parser.add_argument('--runs', type=Path, default=Path('runs'), help='where the trainings go (default: runs)')
-    parser.add_argument('--only', nargs='+', metavar='NAME', help='measure only these levers (file names without .yaml)')
+    parser.add_argument('--only', nargs='+', metavar='NAME',
+                        help='measure only these levers (file names without .yaml)')
     parser.add_argument('--again', nargs='+', default=[], metavar='NAME', help='re-measure these levers')
     parser.add_argument('--table', action='store_true', help='only rewrite LEVERS/README.md from the JSON files')
 
