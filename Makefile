@@ -65,7 +65,7 @@ train: setup
 
 # Each lever in docs/levers (one change to the `train` recipe) trained and performed on the validation
 # combinations, with and without measured feedback; the table is docs/levers/README.md. 10-30 min per lever;
-# resumes, and a lever measured before is kept (mtrnn-lang levers --again NAME re-measures it).
+# resumes, and a lever measured before is kept (mtrnn-lang levers --again NAME trains it anew).
 levers: setup
 	$(BIN)/mtrnn-lang levers --data data/demos
 

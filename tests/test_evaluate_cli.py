@@ -92,6 +92,10 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     for key in ('own_predictions', 'feedback'):
         assert found[key]['total'] == 6 and set(found[key]['by_verb']) == {'touch'}
     assert set(found['rms']) == {'validation', 'trained'}                     # touch ball (set 1) is not reported
+    runs = tmp_path / 'runs'                                                  # nor computed (evaluate --no-held-out)
+    assert 'held_out' not in json.loads((runs / 'lever_small.json').read_text())['rms']
+    assert 'held-out' not in (runs / 'lever_small.log').read_text()
+    assert (runs / 'lever_small' / 'lever.yaml').read_text() == (levers / 'small.yaml').read_text()
     table = (levers / 'README.md').read_text()
     assert '| small | a small network for a test |' in table and '| other | not measured in this test | not measured' \
         in table
@@ -99,3 +103,8 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert r.returncode == 0 and 'measured before' in r.stdout, r.stdout + r.stderr
     r = mtrnn_lang(*args, '--only', 'nosuch', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'no lever nosuch' in r.stdout, r.stdout
+    # A changed lever is trained anew, not resumed from the run folder of its old version.
+    (levers / 'small.yaml').write_text('# a small network for a test\nn_fast: 10\nn_slow: 4\nepochs: 2\n')
+    r = mtrnn_lang(*args, '--only', 'small', '--again', 'small', env=ros_env, timeout=600)
+    assert r.returncode == 0 and 'trained anew' in r.stdout, r.stdout + r.stderr
+    assert json.loads((levers / 'small.json').read_text())['training']['epochs'] == 2

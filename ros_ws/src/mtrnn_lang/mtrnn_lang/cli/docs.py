@@ -62,7 +62,8 @@ def run(args) -> int:
     results['teacher_no_assist'] = teacher_summary(read_manifest(off))['by_verb']
 
     network = args.out / 'network.json'
-    evaluate.run(argparse.Namespace(run=checkpoint, data=args.data, physics='all', decode=None, json=network))
+    evaluate.run(argparse.Namespace(run=checkpoint, data=args.data, physics='all', feedback=False,
+                                    no_held_out=False, decode=None, json=network))
     results['network'] = json.loads(network.read_text())
     eval_dir = evaluate.output_dir(checkpoint)
     for group in ('trained', 'validation', 'held_out'):

@@ -35,6 +35,9 @@ def add_arguments(parser):
                              'node\'s feedback parameter) instead of its own prediction')
     parser.add_argument('--decode', choices=['mean', 'loglinear'], default=None,
                         help='how network outputs are decoded through the SOMs (default: loglinear, as the controller)')
+    parser.add_argument('--no-held-out', action='store_true',
+                        help='leave the held-out combinations alone (no RMS, plot or physics for them): for choosing '
+                             'settings on the validation combinations without seeing the test set')
     parser.add_argument('--json', type=Path, metavar='FILE',
                         help='write the results (physics per group, confusion matrices, RMS) to FILE')
 
@@ -64,6 +67,11 @@ def run(args) -> int:
     validation = {tuple(p) for p in info.get('validation_pairs', [])}
     rest, te = ds.split(holdout.resolve(info['holdout'], d))
     tr, va = rest.split(validation)
+    if args.no_held_out:
+        if args.physics in ('held-out', 'all'):
+            print(f'error: --no-held-out and --physics {args.physics} ask for opposite things')
+            return 2
+        te = te.where([False] * len(te))              # nothing of the test set is computed
     print(f'run {args.run}: epoch {state["epoch"]}, held out {info["holdout"]} ({len(te)} sequences), '
           f'{len(va)} validation sequences')
     if getattr(model.config, 'command_every_step', False):
@@ -100,8 +108,9 @@ def run(args) -> int:
                 found = physics_report(checkpoint, groups[name], d, name, out, args.feedback)
                 report['physics'][name] = found[0]
                 outcomes += found[1]
-        (out / 'physics.json').write_text(json.dumps(outcomes, indent=2))
-    plot_sequences(model, codec, te if len(te) else tr, out / 'trajectories.png', method)
+        (out / f'physics{"_feedback" if args.feedback else ""}.json').write_text(json.dumps(outcomes, indent=2))
+    plot_sequences(model, codec, te if len(te) else (va if args.no_held_out and len(va) else tr),
+                   out / 'trajectories.png', method)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(report, indent=1) + '\n')

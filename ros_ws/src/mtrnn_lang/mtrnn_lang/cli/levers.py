@@ -11,8 +11,9 @@ measured joints fed back (`evaluate --physics validation [--feedback]`). Only
 validation figures are kept (LEVERS/NAME.json): settings are chosen on them,
 and the held-out set is looked at once per recipe, elsewhere. The table of all
 levers is written to LEVERS/README.md. A lever whose JSON exists is not
-measured again (--again NAME re-measures it). About 10-30 minutes per lever on
-2 cores.
+measured again; --again NAME trains and measures it anew, as does a lever whose
+YAML changed since its run folder was trained (RUNS/lever_NAME/lever.yaml).
+About 10-30 minutes per lever on 2 cores.
 """
 from __future__ import annotations
 
@@ -20,11 +21,13 @@ import argparse
 import contextlib
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import yaml
 
 HOLDOUT, EPOCHS, STOP_RELATIVE = 'set1', 2200, 0.02   # as the Makefile's `train`
+LEVER_FILE = 'lever.yaml'
 
 
 def add_arguments(parser):
@@ -34,7 +37,7 @@ def add_arguments(parser):
     parser.add_argument('--runs', type=Path, default=Path('runs'), help='where the trainings go (default: runs)')
     parser.add_argument('--only', nargs='+', metavar='NAME',
                         help='measure only these levers (file names without .yaml)')
-    parser.add_argument('--again', nargs='+', default=[], metavar='NAME', help='re-measure these levers')
+    parser.add_argument('--again', nargs='+', default=[], metavar='NAME', help='train and measure these levers anew')
     parser.add_argument('--table', action='store_true', help='only rewrite LEVERS/README.md from the JSON files')
 
 
@@ -43,7 +46,7 @@ def run(args) -> int:
         print(f'error: {args.levers} is not a folder of lever YAML files')
         return 2
     names = sorted(p.stem for p in args.levers.glob('*.yaml'))
-    unknown = sorted(set(args.only or []) - set(names))
+    unknown = sorted(set(args.only or []) - set(names) | set(args.again) - set(names))
     if unknown:
         print(f'error: no lever {", ".join(unknown)} in {args.levers} (there: {", ".join(names)})')
         return 2
@@ -65,8 +68,15 @@ def measure(name: str, args) -> int:
     from . import evaluate, train
     run_dir = args.runs / f'lever_{name}'
     log = args.runs / f'lever_{name}.log'
-    run_dir.parent.mkdir(parents=True, exist_ok=True)
     config = args.levers / f'{name}.yaml'
+    recorded = run_dir / LEVER_FILE                  # the lever the run folder was trained for
+    if run_dir.exists() and (name in args.again or
+                             (recorded.exists() and recorded.read_text() != config.read_text())):
+        print(f'{name}: {"--again" if name in args.again else "the lever changed"}: '
+              f'{run_dir} is trained anew', flush=True)
+        shutil.rmtree(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    recorded.write_text(config.read_text())
     print(f'{name}: training into {run_dir} (log {log}) ...', flush=True)
     with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
         code = train.run(argparse.Namespace(   # the Makefile's `train` recipe; a lever's own epochs win
@@ -85,7 +95,7 @@ def measure(name: str, args) -> int:
               flush=True)
         with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
             code = evaluate.run(argparse.Namespace(run=run_dir, data=args.data, physics='validation',
-                                                   feedback=feedback, decode=None, json=report))
+                                                   feedback=feedback, no_held_out=True, decode=None, json=report))
         if code:
             print(f'error: evaluating {name} failed ({log})')
             return code

@@ -90,7 +90,8 @@ class BPTT(torch.autograd.Function):
     result rounded to bfloat16, W reordered once per minibatch for oneDNN; the predictions y kept for
     backward in bfloat16 too (so sigmoid' = x(1 - x) and the softmax derivative come from bf16 values);
     the bias, potentials, softmaxes, sigmoids, loss and the adjoint's recurrence stay float32, and so do
-    the gradients returned (dW comes out of its bf16 product rounded to bf16). ``'fp32'`` (or 'tf32')
+    the gradients returned (dW comes out of its bf16 product rounded to bf16; the initial context's
+gradient multiplies g(1) by the bf16-rounded wk). ``'fp32'`` (or 'tf32')
     runs in the targets' dtype.
     """
 

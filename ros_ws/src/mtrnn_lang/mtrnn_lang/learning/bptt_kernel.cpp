@@ -418,6 +418,7 @@ torch::Tensor forward(torch::Tensor wt, torch::Tensor b, torch::Tensor context0,
                       torch::Tensor X, torch::Tensor Y, torch::Tensor LP, int64_t grain) {
   for (auto* t : {&wt, &b, &context0, &targets, &index, &X, &Y, &LP}) check(*t, "every tensor");
   TORCH_CHECK(targets.stride(2) == 1, "bptt_kernel: targets need contiguous units");
+  TORCH_CHECK(targets.dim() == 3 && targets.size(1) >= 2, "bptt_kernel: sequences need at least two steps");
   TORCH_CHECK(inv_tau.numel() == wt.size(0) && rates.numel() == targets.size(2) &&
                   context0.size(1) == wt.size(0) - targets.size(2),
               "bptt_kernel: expected one 1/tau per unit, one feedback rate per IO unit and a context state per row");

@@ -19,7 +19,10 @@ import warnings
 from pathlib import Path
 
 SOURCE = Path(__file__).with_name('bptt_kernel.cpp')
-FLAGS = ['-O3', '-march=native', '-mprefer-vector-width=512', '-fopenmp', '-fopenmp-simd']
+# 512-bit vectors for the element-wise loops where the compiler would pick 256 (an x86 option; without AVX-512
+# it does nothing)
+FLAGS = ['-O3', '-march=native', *(['-mprefer-vector-width=512'] if platform.machine() in ('x86_64', 'AMD64') else []),
+         '-fopenmp', '-fopenmp-simd']
 NAME = 'mtrnn_bptt_kernel'
 STALE_LOCK_S = 600   # a build takes well under a minute: an older lock file is a killed build's
 _state: dict = {}
