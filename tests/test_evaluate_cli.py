@@ -88,6 +88,7 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert r.returncode == 0, r.stdout + r.stderr
     found = json.loads((levers / 'small.json').read_text())
     assert found['changes'] == 'a small network for a test' and found['training']['epochs'] == 3
+    assert found['data'] == str(data)
     assert len(found['validation_pairs']) == 9 and ['touch', 'bus'] in found['validation_pairs']   # set 1's
     for key in ('own_predictions', 'feedback'):
         assert found[key]['total'] == 6 and set(found[key]['by_verb']) == {'touch'}
@@ -103,6 +104,9 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert r.returncode == 0 and 'measured before' in r.stdout, r.stdout + r.stderr
     r = mtrnn_lang(*args, '--only', 'nosuch', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'no lever nosuch' in r.stdout, r.stdout
+    (levers / 'other.yaml').write_text(f'# its own recording, not made\ndata: {tmp_path / "none"}\n')
+    r = mtrnn_lang(*args, '--only', 'other', env=ros_env, timeout=60)
+    assert r.returncode == 2 and 'which is not recorded' in r.stdout, r.stdout
     # A changed lever is trained anew, not resumed from the run folder of its old version.
     (levers / 'small.yaml').write_text('# a small network for a test\nn_fast: 10\nn_slow: 4\nepochs: 2\n')
     r = mtrnn_lang(*args, '--only', 'small', '--again', 'small', env=ros_env, timeout=600)

@@ -104,6 +104,26 @@ def test_record_resumes_without_redoing_finished_bags(dataset_dir):
     assert before == after
 
 
+
+def test_repeats_add_demonstrations_with_their_own_seeds_to_a_recording(dataset_dir, tmp_path):
+    """record --repeats 2 on a folder recorded once keeps its bags and adds a second demonstration of each, with
+    another teacher seed (so other joints); the loader returns both."""
+    import shutil
+    out = tmp_path / 'demos'
+    shutil.copytree(dataset_dir, out)
+    before = {p.name: p.stat().st_mtime_ns for p in (out / 'bags').glob('[0-9]*')}
+    r = record(out, '--verbs', 'lift', '--nouns', 'ball', '--locations', '1', '--repeats', '2', '--workers', '1')
+    assert r.returncode == 0 and '2 demonstrations: 1 already recorded, 1 to go' in r.stdout, r.stdout + r.stderr
+    assert all((out / 'bags' / name).stat().st_mtime_ns == t for name, t in before.items())
+    rows = [json.loads(line) for line in (out / 'manifest.jsonl').read_text().splitlines()]
+    pair = [row for row in rows if (row['verb'], row['noun'], row['location']) == ('lift', 'ball', 1)]
+    assert [row['repeat'] for row in pair] == [0, 1] and pair[1]['bag'].endswith('_r1')
+    assert pair[0]['seed'] != pair[1]['seed'] and pair[0]['index'] == pair[1]['index']
+    ds = load(out).select(verbs=['lift'], nouns=['ball'], locations=[1])
+    assert len(ds) == 2 and not np.allclose(ds.steps[0], ds.steps[1])
+    r = record(out, '--verbs', 'lift', '--repeats', '0')
+    assert r.returncode == 2 and 'at least 1' in r.stderr
+
 def test_record_rejects_unknown_words(tmp_path):
     r = record(tmp_path, '--verbs', 'fly')
     assert r.returncode == 2 and "unknown verb(s) ['fly']" in r.stderr

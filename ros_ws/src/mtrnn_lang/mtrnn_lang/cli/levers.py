@@ -2,7 +2,8 @@
 
 Each lever is a YAML file of MTRNNConfig/TrainConfig fields in LEVERS
 (default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
-first comment line says what it changes. For each lever: train with the
+first comment line says what it changes; a `data:` field trains it on another
+recording than --data (e.g. one made with `record --repeats K`). For each lever: train with the
 `make train` recipe (set 1 and its nine validation combinations held out,
 early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
 interrupted training; then perform the validation combinations at all six
@@ -75,26 +76,32 @@ def measure(name: str, args) -> int:
         print(f'{name}: {"--again" if name in args.again else "the lever changed"}: '
               f'{run_dir} is trained anew', flush=True)
         shutil.rmtree(run_dir)
+    fields = yaml.safe_load(config.read_text()) or {}
+    data = Path(fields.pop('data', args.data))      # a lever's own recording (e.g. record --repeats)
+    if not data.is_dir():
+        print(f'error: lever {name} trains on {data}, which is not recorded (mtrnn-lang record --out {data})')
+        return 2
     run_dir.mkdir(parents=True, exist_ok=True)
     recorded.write_text(config.read_text())
-    print(f'{name}: training into {run_dir} (log {log}) ...', flush=True)
+    fields_file = run_dir / 'lever_fields.yaml'     # the lever's MTRNNConfig/TrainConfig fields, as train takes them
+    fields_file.write_text(yaml.safe_dump(fields))
+    print(f'{name}: training on {data} into {run_dir} (log {log}) ...', flush=True)
     with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
         code = train.run(argparse.Namespace(   # the Makefile's `train` recipe; a lever's own epochs win
-            data=args.data, out=run_dir, dataset='9x9', holdout=HOLDOUT, validation='auto', config=config,
-            epochs=None if 'epochs' in (yaml.safe_load(config.read_text()) or {}) else EPOCHS, optimizer=None,
-            stop_relative=STOP_RELATIVE, precision=None, device=None, resume=(run_dir / 'checkpoint.pt').exists(),
-            ship=None))
+            data=data, out=run_dir, dataset='9x9', holdout=HOLDOUT, validation='auto', config=fields_file,
+            epochs=None if 'epochs' in fields else EPOCHS, optimizer=None, stop_relative=STOP_RELATIVE,
+            precision=None, device=None, resume=(run_dir / 'checkpoint.pt').exists(), ship=None))
     if code:
         print(f'error: training {name} failed ({log})')
         return code
-    found = {'lever': name, 'changes': description(config),
-             'config': config.read_text(), 'training': training_summary(run_dir)}
+    found = {'lever': name, 'changes': description(config), 'config': config.read_text(), 'data': str(data),
+             'training': training_summary(run_dir)}
     for feedback in (False, True):
         report = args.runs / f'lever_{name}{"_feedback" if feedback else ""}.json'
         print(f'{name}: validation combinations in physics{" with measured feedback" if feedback else ""} ...',
               flush=True)
         with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            code = evaluate.run(argparse.Namespace(run=run_dir, data=args.data, physics='validation',
+            code = evaluate.run(argparse.Namespace(run=run_dir, data=data, physics='validation',
                                                    feedback=feedback, no_held_out=True, decode=None, json=report))
         if code:
             print(f'error: evaluating {name} failed ({log})')

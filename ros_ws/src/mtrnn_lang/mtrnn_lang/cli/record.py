@@ -1,8 +1,9 @@
 """Record demonstrations: the scripted teacher performs verbs on objects in the simulator.
 
 One rosbag2 (MCAP) bag per demonstration under OUT/bags, and OUT/manifest.jsonl
-(verb, noun, location, index = verb*54 + noun*6 + location, seed, achieved).
-All 486 by default; an interrupted run resumes without redoing finished bags.
+(verb, noun, location, index = verb*54 + noun*6 + location, repeat, seed, achieved).
+All 486 by default (K of each with --repeats K); an interrupted run resumes without
+redoing finished bags.
 """
 from __future__ import annotations
 
@@ -18,6 +19,10 @@ def add_arguments(parser):
     parser.add_argument('--locations', nargs='+', type=int, metavar='L', help='only these locations (0-5)')
     parser.add_argument('--workers', type=int, default=2, help='simulator processes (default: %(default)s)')
     parser.add_argument('--seed', type=int, default=0, help='variability seed of the teacher (default: 0)')
+    parser.add_argument('--repeats', type=int, default=1, metavar='K',
+                        help='K demonstrations of each verb, noun and location, each with its own teacher seed '
+                             '(timing, amplitude, tremor, object placement); the first is the one a single '
+                             'recording makes, so a folder recorded before grows by the rest (default: 1)')
     parser.add_argument('--dictionary', default='9x9', help='dictionary whose words are demonstrated (9x9)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
     parser.add_argument('--no-grasp-assist', action='store_true',
@@ -66,7 +71,10 @@ def run(args) -> int:
     if missing:
         print(f'error: the simulator cannot demonstrate {missing} (no skill or object for them)', file=sys.stderr)
         return 2
-    todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed)
+    if args.repeats < 1:
+        print(f'error: --repeats must be at least 1, not {args.repeats}', file=sys.stderr)
+        return 2
+    todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed, args.repeats)
     args.out.mkdir(parents=True, exist_ok=True)
     done = finished(args.out)
     assist = 'false' if args.no_grasp_assist else 'true'

@@ -37,14 +37,23 @@ class Job:
     location: int
     seed: int
     index: int   # names.sequence_index: verb * 54 + noun * 6 + location
+    repeat: int = 0   # the how-manieth demonstration of this verb, noun and location (record --repeats)
 
     @property
     def name(self) -> str:
-        return f'{self.index:03d}_{self.verb.replace(" ", "_")}_{self.noun}_{self.location}'
+        base = f'{self.index:03d}_{self.verb.replace(" ", "_")}_{self.noun}_{self.location}'
+        return base if self.repeat == 0 else f'{base}_r{self.repeat}'
 
 
-def jobs(dictionary: Dictionary, verbs=None, nouns=None, locations=None, seed: int = 0) -> list[Job]:
-    """The demonstrations to record, in sequence-index order."""
+REPEAT_SEED = 1_000_000   # repeat k's teacher seed is the first one's + k * this: every seed stays distinct
+
+
+def jobs(dictionary: Dictionary, verbs=None, nouns=None, locations=None, seed: int = 0,
+         repeats: int = 1) -> list[Job]:
+    """The demonstrations to record, in sequence-index order; with ``repeats`` K, K of each (teacher seeds
+    apart: other timing, amplitude, tremor and object placement), the first one as a single recording's."""
+    if repeats < 1:
+        raise ValueError(f'repeats must be at least 1, not {repeats}')
     all_verbs = sorted(dictionary.verbs, key=dictionary.verbs.get)
     all_nouns = sorted(dictionary.nouns, key=dictionary.nouns.get)
     out = []
@@ -55,7 +64,7 @@ def jobs(dictionary: Dictionary, verbs=None, nouns=None, locations=None, seed: i
                         (locations is not None and loc not in locations):
                     continue
                 index = sequence_index(v, n, loc)
-                out.append(Job(verb, noun, loc, seed * 1000 + index, index))
+                out += [Job(verb, noun, loc, seed * 1000 + index + k * REPEAT_SEED, index, k) for k in range(repeats)]
     return out
 
 
@@ -82,11 +91,12 @@ def write_manifest(out: Path) -> list[dict]:
     rows = []
     for name, meta in finished(out).items():
         rows.append({'bag': f'bags/{name}', 'verb': meta['verb'], 'noun': meta['noun'],
-                     'location': int(meta['location']), 'index': int(meta['index']), 'seed': int(meta['seed']),
+                     'location': int(meta['location']), 'index': int(meta['index']),
+                     'repeat': int(meta.get('repeat', 0)), 'seed': int(meta['seed']),
                      'achieved': meta['achieved'] == 'true', 'effect': meta.get('effect', ''),
                      'held': meta.get('held') == 'true', 'criteria_met': json.loads(meta.get('criteria_met', '[]')),
                      'grasp_assist': meta.get('grasp_assist', 'true') == 'true'})
-    rows.sort(key=lambda r: r['index'])
+    rows.sort(key=lambda r: (r['index'], r['repeat']))
     fd, tmp = tempfile.mkstemp(dir=out, suffix='.tmp')
     with os.fdopen(fd, 'w') as f:
         for row in rows:
@@ -181,7 +191,8 @@ class Recorder:
                                        on_start=on_start)
             met = [verb for verb, held in criteria(demo.trace).items() if held]
             meta = {'verb': job.verb, 'noun': job.noun, 'location': job.location, 'index': job.index,
-                    'seed': job.seed, 'achieved': 'true' if demo.achieved else 'false', 'effect': demo.effect,
+                    'repeat': job.repeat, 'seed': job.seed, 'achieved': 'true' if demo.achieved else 'false',
+                    'effect': demo.effect,
                     'side': demo.side, 'dictionary': self.dictionary.name, 'steps': len(demo.joints),
                     'held': 'true' if demo.trace.ever_held else 'false', 'criteria_met': json.dumps(met),
                     'grasp_assist': 'true' if sim.config.grasp_assist else 'false'}
