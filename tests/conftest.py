@@ -48,3 +48,11 @@ def mtrnn_lang(*args, env, timeout=60, **kw):
     """Run the console script as a user would; returns the CompletedProcess."""
     return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', *args], env=env, timeout=timeout,
                           capture_output=True, text=True, **kw)
+
+
+def record_demos(out, *args, timeout=300):
+    """`mtrnn-lang record --out OUT ARGS --workers 2` (a few demonstrations, seconds); fails the test if it fails."""
+    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(out), *args, '--workers', '2'],
+                       capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stdout + r.stderr
+    return out

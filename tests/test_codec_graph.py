@@ -4,6 +4,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import record_demos
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float32MultiArray, String
 
@@ -17,11 +18,7 @@ pytestmark = pytest.mark.graph
 
 
 def test_encoder_and_decoder_nodes_close_the_loop(ros_env, ros_node, tmp_path):
-    data = tmp_path / 'demos'
-    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift',
-                        'grasp', '--nouns', 'ball', '--locations', '1', '2', '--workers', '2'],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    data = record_demos(tmp_path / 'demos', '--verbs', 'lift', 'grasp', '--nouns', 'ball', '--locations', '1', '2')
     codec_file = tmp_path / 'codec.npz'
     r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'som', 'train', '--data', str(data), '--out',
                         str(codec_file)], capture_output=True, text=True, timeout=300)

@@ -1,20 +1,14 @@
 """`mtrnn-lang train` then `evaluate --physics all --json`, as a user runs them, on a tiny recording: one combination
 trained, one for validation, one held out."""
 import json
-import subprocess
-import sys
 
-from conftest import mtrnn_lang
+from conftest import mtrnn_lang, record_demos
 
 VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point', 'grasp', 'lift']
 
 
 def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_table(tmp_path, ros_env):
-    data = tmp_path / 'demos'
-    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift', 'push',
-                        'touch', '--nouns', 'ball', '--locations', '1', '--workers', '2'], capture_output=True,
-                       text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    data = record_demos(tmp_path / 'demos', '--verbs', 'lift', 'push', 'touch', '--nouns', 'ball', '--locations', '1')
     (tmp_path / 'held.yaml').write_text('- [push, ball]\n')
     (tmp_path / 'validation.yaml').write_text('- [touch, ball]\n')
     (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\n')
@@ -74,11 +68,7 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     """`mtrnn-lang levers`: the make-train recipe (set 1 and its validation combinations held out) with a lever's
     change, its validation combinations performed with and without measured feedback, the held-out set never
     reported, and the table rewritten; a measured lever is not measured again."""
-    data = tmp_path / 'demos'
-    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(data), '--verbs', 'lift',
-                        'touch', '--nouns', 'ball', 'bus', '--locations', '1', '--workers', '2'],
-                       capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
+    data = record_demos(tmp_path / 'demos', '--verbs', 'lift', 'touch', '--nouns', 'ball', 'bus', '--locations', '1')
     levers = tmp_path / 'levers'
     levers.mkdir()
     (levers / 'small.yaml').write_text('# a small network for a test\nn_fast: 12\nn_slow: 4\nepochs: 3\n')
