@@ -46,3 +46,19 @@ def test_only_the_marked_block_is_rewritten():
     new = rewrite_block(text, 'new numbers\n')
     assert new == f'intro\n{BEGIN}\nnew numbers\n{END}\noutro\n'
     assert rewrite_block(new, 'again\n').count(BEGIN) == 1
+
+
+def test_a_command_called_from_python_gets_every_option_at_its_default():
+    """docs and levers call record, train and evaluate in-process through cli.options: each option the command
+    has, at its command-line default, so a new option cannot break them; a wrong or missing name is refused."""
+    import pytest
+
+    from mtrnn_lang.cli import evaluate, options, record
+    args = options(evaluate, run='r', data='d', physics='validation')
+    assert (args.physics, args.feedback, args.no_held_out, args.decode, args.json) == ('validation', False, False,
+                                                                                     None, None)
+    assert options(record, out='o').repeats == 1
+    with pytest.raises(TypeError, match='no option nosuch'):
+        options(evaluate, run='r', data='d', nosuch=1)
+    with pytest.raises(TypeError, match='needs'):
+        options(evaluate, run='r')

@@ -35,6 +35,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def options(command, **given) -> argparse.Namespace:
+    """The arguments of subcommand module ``command`` for calling its ``run`` from Python: every option at its
+    command-line default, then ``given`` (by destination name; an unknown name is a TypeError). A caller that
+    spelled the Namespace out by hand would break on the next option the command gains."""
+    parser = argparse.ArgumentParser(add_help=False)
+    command.add_arguments(parser)
+    known = {action.dest for action in parser._actions}
+    unknown = sorted(set(given) - known)
+    if unknown:
+        raise TypeError(f'{command.__name__} has no option {", ".join(unknown)}')
+    args = argparse.Namespace(**{action.dest: action.default for action in parser._actions})
+    missing = [a.dest for a in parser._actions if a.required and a.dest not in given]
+    if missing:
+        raise TypeError(f'{command.__name__} needs {", ".join(missing)}')
+    vars(args).update(given)
+    return args
+
+
 def main(argv: list[str] | None = None) -> int:
     localhost_only()
     # OpenMP threads that spin long while they wait make PyTorch many times slower when another process

@@ -15,7 +15,6 @@ rewritten from them. Takes about 10 minutes on 2 cores.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
 from pathlib import Path
@@ -41,7 +40,7 @@ def add_arguments(parser):
 def run(args) -> int:
     from .. import SHIPPED_CHECKPOINT
     from ..demos.recording import MANIFEST, read_manifest, teacher_summary
-    from . import demo, evaluate, record
+    from . import demo, evaluate, options, record
     if not (args.data / MANIFEST).exists():
         print(f'error: {args.data} has no {MANIFEST}; record the demonstrations first (make record)')
         return 2
@@ -56,14 +55,11 @@ def run(args) -> int:
     print('teacher, grasp and lift again with the grasp assist off ...')
     off = args.out / 'teacher_no_assist'
     shutil.rmtree(off, ignore_errors=True)     # measured anew: `record` would resume an older teacher's bags
-    record.run(argparse.Namespace(out=off, verbs=['grasp', 'lift'], nouns=None, locations=None, workers=2,
-                                  seed=0, dictionary='9x9', dictionary_file=None, no_grasp_assist=True,
-                                  quiet=True))
+    record.run(options(record, out=off, verbs=['grasp', 'lift'], no_grasp_assist=True))
     results['teacher_no_assist'] = teacher_summary(read_manifest(off))['by_verb']
 
     network = args.out / 'network.json'
-    evaluate.run(argparse.Namespace(run=checkpoint, data=args.data, physics='all', feedback=False,
-                                    no_held_out=False, decode=None, json=network))
+    evaluate.run(options(evaluate, run=checkpoint, data=args.data, physics='all', json=network))
     results['network'] = json.loads(network.read_text())
     eval_dir = evaluate.output_dir(checkpoint)
     for group in ('trained', 'validation', 'held_out'):

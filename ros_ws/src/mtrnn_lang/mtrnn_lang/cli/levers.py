@@ -18,7 +18,6 @@ About 10-30 minutes per lever on 2 cores.
 """
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import json
@@ -66,7 +65,7 @@ def run(args) -> int:
 
 def measure(name: str, args) -> int:
     """Train lever ``name`` with the `make train` recipe, then perform the validation combinations."""
-    from . import evaluate, train
+    from . import evaluate, options, train
     run_dir = args.runs / f'lever_{name}'
     log = args.runs / f'lever_{name}.log'
     config = args.levers / f'{name}.yaml'
@@ -87,10 +86,10 @@ def measure(name: str, args) -> int:
     fields_file.write_text(yaml.safe_dump(fields))
     print(f'{name}: training on {data} into {run_dir} (log {log}) ...', flush=True)
     with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = train.run(argparse.Namespace(   # the Makefile's `train` recipe; a lever's own epochs win
-            data=data, out=run_dir, dataset='9x9', holdout=HOLDOUT, validation='auto', config=fields_file,
-            epochs=None if 'epochs' in fields else EPOCHS, optimizer=None, stop_relative=STOP_RELATIVE,
-            precision=None, device=None, resume=(run_dir / 'checkpoint.pt').exists(), ship=None))
+        code = train.run(options(   # the Makefile's `train` recipe; a lever's own epochs win
+            train, data=data, out=run_dir, holdout=HOLDOUT, validation='auto', config=fields_file,
+            epochs=None if 'epochs' in fields else EPOCHS, stop_relative=STOP_RELATIVE,
+            resume=(run_dir / 'checkpoint.pt').exists()))
     if code:
         print(f'error: training {name} failed ({log})')
         return code
@@ -101,8 +100,8 @@ def measure(name: str, args) -> int:
         print(f'{name}: validation combinations in physics{" with measured feedback" if feedback else ""} ...',
               flush=True)
         with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            code = evaluate.run(argparse.Namespace(run=run_dir, data=data, physics='validation',
-                                                   feedback=feedback, no_held_out=True, decode=None, json=report))
+            code = evaluate.run(options(evaluate, run=run_dir, data=data, physics='validation', feedback=feedback,
+                                        no_held_out=True, json=report))
         if code:
             print(f'error: evaluating {name} failed ({log})')
             return code
