@@ -138,11 +138,13 @@ def write_table(folder: Path, names: list[str]) -> None:
     for name in sorted(names, key=lambda n: (n != 'baseline', n)):
         path = folder / f'{name}.json'
         if not path.exists():
-            rows.append(f'| {name} | {description(folder / f"{name}.yaml")} | not measured yet | | | | |')
+            rows.append(f'| {name} | {description(folder / f"{name}.yaml")} | not measured yet | | | | | |')
             continue
         r = json.loads(path.read_text())
         own, fed = r['own_predictions'], r['feedback']
-        rows.append(f'| {name} | {r["changes"]} | {_share(own)} | {_share(fed)} | '
+        why = own.get('failures', {})
+        failed = ' / '.join(str(why.get(k, '?')) for k in ('wrong verb', 'wrong place', 'near miss'))
+        rows.append(f'| {name} | {r["changes"]} | {_share(own)} | {failed} | {_share(fed)} | '
                     f'{r["rms"]["validation"]["all"]:.4f} | {r["rms"]["trained"]["all"]:.4f} | '
                     f'{r["epoch"]} of {r["training"]["epochs"]}, {r["training"]["seconds"] / 60:.0f} min |')
     text = '\n'.join([
@@ -153,12 +155,14 @@ def write_table(folder: Path, names: list[str]) -> None:
         'stopping on the validation RMS) with the change its YAML file makes. "Physics" is the share of the 54',
         'validation actions (9 combinations at 6 locations) that achieved their verb\'s effect in the simulator,',
         'the network running on its own predictions (as the paper) or with the measured joints fed back as its',
-        'input. RMS is the closed-loop trajectory error in normalised joint units. The held-out set is not',
+        'input; why the others failed as `evaluate` tells it (wrong verb: another verb\'s criterion held; wrong',
+        'place: the hand never within 3 cm of the object; near miss: the rest).',
+        'RMS is the closed-loop trajectory error in normalised joint units. The held-out set is not',
         'measured here. Training time is wall time on the machine that ran it (2 cores, other work beside it).',
         '',
-        '| lever | change | physics, own predictions | physics, measured feedback | validation RMS | trained RMS | '
-        'epoch kept, time |',
-        '|---|---|---|---|---|---|---|',
+        '| lever | change | physics, own predictions | failed: wrong verb / wrong place / near miss | '
+        'physics, measured feedback | validation RMS | trained RMS | epoch kept, time |',
+        '|---|---|---|---|---|---|---|---|',
         *rows,
         '',
     ])
