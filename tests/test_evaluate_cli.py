@@ -54,6 +54,16 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     results = json.loads(out.read_text())
     assert list(results['physics']) == ['validation'] and results['feedback'] is True
     assert results['physics']['validation']['total'] == 6
+    # The trained combinations alone, the test set left alone: nothing of it computed.
+    r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'trained', '--no-held-out',
+                   '--json', str(out), env=ros_env, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    results = json.loads(out.read_text())
+    assert list(results['physics']) == ['trained'] and 'held_out' not in results['rms'], results['rms'].keys()
+    assert results['physics']['trained']['by_verb'].keys() == {'lift'} and 'held-out' not in r.stdout
+    r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--no-held-out',
+                   env=ros_env, timeout=60)
+    assert r.returncode == 2 and 'opposite' in r.stdout
     # The demonstrations replayed as a network would act them: exactly, they do what the teacher did.
     sens = tmp_path / 'sensitivity.json'
     r = mtrnn_lang('dataset', 'sensitivity', str(data), '--sigmas', '0', '0.15', '--json', str(sens),

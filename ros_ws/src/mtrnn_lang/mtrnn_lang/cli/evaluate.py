@@ -27,9 +27,10 @@ def add_arguments(parser):
                         help='a `mtrnn-lang train --out` folder, or a checkpoint file (e.g. the shipped '
                              'ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt; results in out/eval/NAME)')
     parser.add_argument('--data', type=Path, required=True, help='the recorded demonstrations')
-    parser.add_argument('--physics', choices=['none', 'validation', 'held-out', 'all'], default='none',
+    parser.add_argument('--physics', choices=['none', 'validation', 'trained', 'held-out', 'all'], default='none',
                         help='also perform these combinations in the simulator at every location (default: none; '
-                             'validation: only the combinations settings are chosen on)')
+                             'validation: only the combinations settings are chosen on; trained: only those '
+                             'trained on)')
     parser.add_argument('--feedback', action='store_true',
                         help='in physics, feed the measured joints back as the network\'s input (the controller '
                              'node\'s feedback parameter) instead of its own prediction')
@@ -96,7 +97,7 @@ def run(args) -> int:
               'held_out_pairs': sorted(set(zip(te.verbs, te.nouns))), 'validation_pairs': sorted(validation),
               'rms': {k.replace('-', '_'): v for k, v in results.items()}, 'physics': {}}
     if args.physics != 'none':
-        wanted = {'held-out': ('held_out',), 'validation': ('validation',)}.get(
+        wanted = {'held-out': ('held_out',), 'validation': ('validation',), 'trained': ('trained',)}.get(
             args.physics, ('held_out', 'validation', 'trained'))
         if args.physics == 'validation' and not len(groups['validation']):
             print(f'error: {args.run} kept no validation combinations out (train --validation)')
