@@ -107,8 +107,8 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     (levers / 'other.yaml').write_text(f'# its own recording, not made\ndata: {tmp_path / "none"}\n')
     r = mtrnn_lang(*args, '--only', 'other', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'which is not recorded' in r.stdout, r.stdout
-    # A changed lever is trained anew, not resumed from the run folder of its old version.
+    # A changed lever is measured again and trained anew, not resumed from the run folder of its old version.
     (levers / 'small.yaml').write_text('# a small network for a test\nn_fast: 10\nn_slow: 4\nepochs: 2\n')
-    r = mtrnn_lang(*args, '--only', 'small', '--again', 'small', env=ros_env, timeout=600)
-    assert r.returncode == 0 and 'trained anew' in r.stdout, r.stdout + r.stderr
+    r = mtrnn_lang(*args, '--only', 'small', env=ros_env, timeout=600)
+    assert r.returncode == 0 and 'the lever changed' in r.stdout and 'trained anew' in r.stdout, r.stdout + r.stderr
     assert json.loads((levers / 'small.json').read_text())['training']['epochs'] == 2

@@ -3,17 +3,19 @@
 Each lever is a YAML file of MTRNNConfig/TrainConfig fields in LEVERS
 (default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
 first comment line says what it changes; a `data:` field trains it on another
-recording than --data (e.g. one made with `record --repeats K`). For each lever: train with the
-`make train` recipe (set 1 and its nine validation combinations held out,
+recording than --data (e.g. one made with `record --repeats K`). For each
+lever: train with the `make train` recipe (set 1 and its nine validation combinations held out,
 early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
 interrupted training; then perform the validation combinations at all six
 locations in physics, once on the network's own predictions and once with the
-measured joints fed back (`evaluate --physics validation [--feedback]`). Only
-validation figures are kept (LEVERS/NAME.json): settings are chosen on them,
-and the held-out set is looked at once per recipe, elsewhere. The table of all
-levers is written to LEVERS/README.md. A lever whose JSON exists is not
-measured again; --again NAME trains and measures it anew, as does a lever whose
-YAML changed since its run folder was trained (RUNS/lever_NAME/lever.yaml).
+measured joints fed back (`evaluate --physics validation --no-held-out
+[--feedback]`). Only validation figures are computed and kept
+(LEVERS/NAME.json): settings are chosen on them, and the held-out set is looked
+at once per recipe, elsewhere. The table of all
+levers is written to LEVERS/README.md. A lever measured before (its JSON holds
+its YAML as it is) is not measured again; --again NAME trains and measures it
+anew, as does a lever whose YAML changed since its run folder was trained
+(RUNS/lever_NAME/lever.yaml).
 About 10-30 minutes per lever on 2 cores.
 """
 from __future__ import annotations
@@ -52,8 +54,9 @@ def run(args) -> int:
         return 2
     if not args.table:
         for name in args.only or names:
-            if (args.levers / f'{name}.json').exists() and name not in args.again:
-                print(f'{name}: measured before ({args.levers / f"{name}.json"}); --again {name} re-measures it')
+            if name not in args.again and measured(args.levers, name):
+                print(f'{name}: measured before ({args.levers / f"{name}.json"}); --again {name} trains and '
+                      'measures it anew')
                 continue
             code = measure(name, args)
             if code:
@@ -115,6 +118,12 @@ def measure(name: str, args) -> int:
     print(f'{name}: validation {physics["achieved"]}/{physics["total"]}, with measured feedback '
           f'{found["feedback"]["achieved"]}/{found["feedback"]["total"]}', flush=True)
     return 0
+
+
+def measured(folder: Path, name: str) -> bool:
+    """Whether LEVERS/NAME.json holds the figures of the lever's YAML as it is now."""
+    path = folder / f'{name}.json'
+    return path.exists() and json.loads(path.read_text()).get('config') == (folder / f'{name}.yaml').read_text()
 
 
 def description(path: Path) -> str:
