@@ -50,9 +50,14 @@ def mtrnn_lang(*args, env, timeout=60, **kw):
                           capture_output=True, text=True, **kw)
 
 
+def record(out, *args, timeout=600):
+    """`mtrnn-lang record --out OUT ARGS`; returns the CompletedProcess."""
+    return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(out), *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
 def record_demos(out, *args, timeout=300):
     """`mtrnn-lang record --out OUT ARGS --workers 2` (a few demonstrations, seconds); fails the test if it fails."""
-    r = subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(out), *args, '--workers', '2'],
-                       capture_output=True, text=True, timeout=timeout)
+    r = record(out, *args, '--workers', '2', timeout=timeout)
     assert r.returncode == 0, r.stdout + r.stderr
     return out

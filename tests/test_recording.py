@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 import pytest
+from conftest import record
 from mcap.reader import make_reader
 
 from mtrnn_lang.demos.bags import BagWriter, read_bag
@@ -13,11 +14,6 @@ from mtrnn_lang.demos.dataset import load
 from mtrnn_lang.demos.holdout import held_out
 from mtrnn_lang.language import dictionary
 from som_codec.layout import STEP_DIM, denormalise, normalise
-
-
-def record(out, *args):
-    return subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(out), *args],
-                          capture_output=True, text=True, timeout=600)
 
 
 @pytest.fixture(scope='module')

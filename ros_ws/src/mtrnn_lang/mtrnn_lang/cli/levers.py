@@ -143,6 +143,7 @@ def training_summary(run_dir: Path) -> dict:
 
 def write_table(folder: Path, names: list[str]) -> None:
     """LEVERS/README.md: one row per measured lever, the baseline first."""
+    from .docs import rate
     rows = []
     for name in sorted(names, key=lambda n: (n != 'baseline', n)):
         path = folder / f'{name}.json'
@@ -153,7 +154,7 @@ def write_table(folder: Path, names: list[str]) -> None:
         own, fed = r['own_predictions'], r['feedback']
         why = own.get('failures', {})
         failed = ' / '.join(str(why.get(k, '?')) for k in ('wrong verb', 'wrong place', 'near miss'))
-        rows.append(f'| {name} | {r["changes"]} | {_share(own)} | {failed} | {_share(fed)} | '
+        rows.append(f'| {name} | {r["changes"]} | {rate(own)} | {failed} | {rate(fed)} | '
                     f'{r["rms"]["validation"]["all"]:.4f} | {r["rms"]["trained"]["all"]:.4f} | '
                     f'{r["epoch"]} of {r["training"]["epochs"]}, {r["training"]["seconds"] / 60:.0f} min |')
     text = '\n'.join([
@@ -176,7 +177,3 @@ def write_table(folder: Path, names: list[str]) -> None:
         '',
     ])
     (folder / 'README.md').write_text(text)
-
-
-def _share(group: dict) -> str:
-    return f'{group["achieved"]}/{group["total"]} ({100 * group["achieved"] / group["total"]:.0f}%)'

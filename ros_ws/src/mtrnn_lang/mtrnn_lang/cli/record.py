@@ -71,10 +71,11 @@ def run(args) -> int:
     if missing:
         print(f'error: the simulator cannot demonstrate {missing} (no skill or object for them)', file=sys.stderr)
         return 2
-    if args.repeats < 1:
-        print(f'error: --repeats must be at least 1, not {args.repeats}', file=sys.stderr)
+    try:
+        todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed, args.repeats)
+    except ValueError as exc:
+        print(f'error: --{exc}', file=sys.stderr)
         return 2
-    todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed, args.repeats)
     args.out.mkdir(parents=True, exist_ok=True)
     done = finished(args.out)
     assist = 'false' if args.no_grasp_assist else 'true'

@@ -191,7 +191,7 @@ gradient multiplies g(1) by the bf16-rounded wk). ``'fp32'`` (or 'tf32')
 def _adjoint_scale(like: torch.Tensor, r, io: int) -> torch.Tensor:
     """Per input unit, the factor by which x depends on the unit's prediction: 1 - r on IO units
     (x_io = (1 - r) y + r y*), 1 on context units."""
-    scale = like.new_ones(like.shape[0], dtype=torch.float32 if like.dtype == torch.bfloat16 else like.dtype)
+    scale = like.new_ones(like.shape[0])
     scale[:io] = 1 - r
     return scale
 
