@@ -113,3 +113,20 @@ def test_stream_splits_into_utterances(recognizer):
     parse = CommandParser(recognizer.dictionary).parse
     heard = [parse(recognizer.recognise(u).text) for u in found]
     assert [(p.verb_word, p.noun_word) for p in heard] == [('push', 'cup'), ('slide left', 'tractor')]
+
+
+def test_the_voice_bench_speaks_every_command_per_noise_level_and_mixes_noise_at_its_snr():
+    """bench.speech: each group says all 81 commands once per noise level, in its own voices; in_noise
+    puts pink noise the given number of dB under the speech's level."""
+    from mtrnn_lang.bench.speech import VOICE_GROUPS, in_noise, spoken_commands
+    said = list(spoken_commands('unseen'))
+    assert len(said) == 243 and len({(c['verb'], c['noun'], c['snr']) for c in said}) == 243
+    assert said == list(spoken_commands('unseen'))                        # the same utterances every run
+    accents = {c['voice'].split('+')[0] for c in said}
+    assert accents <= set(VOICE_GROUPS['unseen'][0]) and not accents & set(VOICE_GROUPS['tuning'][0])
+    tone = (np.sin(np.arange(16000) * 0.05) * 8000).astype(np.int16)
+    noisy = in_noise(tone, 10, pad_s=0.0).astype(float)
+    snr = 10 * np.log10((tone.astype(float) ** 2).mean() / ((noisy - tone) ** 2).mean())
+    assert abs(snr - 10) < 0.3
+    clean = in_noise(tone, None)                                           # 0.3 s of room either side
+    assert len(clean) == 16000 + 2 * 4800 and not clean[:4800].any() and (clean[4800:-4800] == tone).all()

@@ -296,6 +296,31 @@ def test_a_minibatch_read_in_place_matches_the_gathered_one(training_pass):
         torch.testing.assert_close(got, want, rtol=1e-12, atol=1e-14)
 
 
+def test_inputs_apart_from_the_targets_match_autograd(training_pass):
+    """Input noise: ``inputs`` stand for the targets as input (x(0), the feedback mix), the loss stays against
+    the targets; the fused pass on a minibatch read in place is the autograd pass on the gathered one."""
+    cfg = MTRNNConfig(**{**TINY.as_dict(), 'per_sequence_init': 6})
+    model = MTRNN(cfg).double()
+    targets = step_major(_targets(n=6).double())
+    inputs = step_major(targets + 0.3 * torch.randn(targets.shape, generator=torch.Generator().manual_seed(3),
+                                                    dtype=torch.float64))
+    rows = torch.tensor([4, 1, 5])
+
+    def grads(**kw):
+        model.zero_grad()
+        log_pred, loss = model(targets, sequence_ids=rows, rows=rows, **kw)
+        loss.backward()
+        return [log_pred.detach(), loss.detach()] + [p.grad.clone() for p in (model.W, model.b, model.c0)]
+    noisy = grads(inputs=inputs)
+    for got, want in zip(noisy, grads(inputs=inputs, fused=False)):
+        torch.testing.assert_close(got, want, rtol=1e-10, atol=1e-12)
+    for got, want in zip(grads(inputs=targets), grads()):          # the targets as inputs: the plain pass
+        torch.testing.assert_close(got, want, rtol=0, atol=0)
+    assert not torch.allclose(noisy[2], grads()[2])                 # and the inputs do enter
+    with pytest.raises(ValueError, match='stored as the targets'):
+        model(targets, sequence_ids=rows, rows=rows, inputs=inputs.contiguous())
+
+
 def _papers_size(steps=100, batch=24, scale=40.0):
     """A network of the paper's size with weights as large as a trained one's, and peaked targets."""
     cfg = MTRNNConfig()

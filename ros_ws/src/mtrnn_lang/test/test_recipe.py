@@ -86,3 +86,44 @@ def test_a_stopped_run_resumes_to_nothing_and_a_fresh_one_forgets_the_old_best(t
     fresh = prepare(tmp_path, steps[:2], NETWORK, dict(epochs=2), codec_config=SMALL, log=None)
     fit(fresh, tmp_path, progress=False, log=None)                 # no validation this time
     assert not (tmp_path / BEST).exists() and selected(tmp_path) == tmp_path / CHECKPOINT
+
+
+def test_input_noise_moves_only_the_fed_back_motor_code_and_is_drawn_again_each_epoch(tmp_path):
+    """drift.DriftedInputs: x_io = (1 - r) y + r inputs is (1 - r) y + r y* + d, where d is what a smooth error of
+    RMS sigma on the torso and arm joints does to the motor SOM's code; the error is drawn from the seed
+    and the epoch alone; and a recipe with input_noise trains."""
+    import torch
+
+    from mtrnn_lang.learning.drift import DriftedInputs, smooth_error
+    from mtrnn_lang.learning.training import step_major
+    from som_codec import layout
+
+    error = smooth_error(np.random.default_rng(1), (5, 100, 35), 0.04)
+    np.testing.assert_allclose(np.sqrt((error ** 2).mean(1)), 0.04)          # RMS sigma per sequence and joint
+    assert np.abs(np.diff(error, axis=1)).max() < 0.04                        # a drift, not a jitter
+
+    steps = _steps()
+    codec = Codec.fit(steps, SMALL, log=None)
+    targets = step_major(torch.from_numpy(codec.encode(steps).astype(np.float32)))
+    drifted = DriftedInputs(codec, steps, targets, 0.05, 0.1, seed=2)
+    first = drifted(7).clone()
+    assert first.stride() == targets.stride()
+    torch.testing.assert_close(drifted(7), first, rtol=0, atol=0)             # the epoch's draw, again
+    assert not torch.allclose(drifted(8), first)
+    motor = drifted.units
+    assert motor.stop == targets.shape[-1] and motor.start > 0
+    torch.testing.assert_close(first[..., :motor.start], targets[..., :motor.start], rtol=0, atol=0)
+    rng = np.random.default_rng([2, 7])                                       # the same error, by hand
+    moved = np.clip(steps[..., layout.MODALITIES['motor']] + smooth_error(rng, (3, 12, 35), 0.05), 0, 1)
+    d = torch.from_numpy(codec.soms['motor'].encode(moved) - codec.soms['motor'].encode(
+        steps[..., layout.MODALITIES['motor']])).float()
+    torch.testing.assert_close(first[:, 0, motor] - targets[:, 0, motor], d[:, 0], atol=1e-5, rtol=0)
+    torch.testing.assert_close(0.1 * (first[:, 1:, motor] - targets[:, 1:, motor]), d[:, 1:], atol=1e-5, rtol=0)
+    assert d.abs().max() > 0.01
+    torch.testing.assert_close(DriftedInputs(codec, steps, targets, 0.0, 0.1)(0), targets, rtol=0, atol=1e-6)
+    with pytest.raises(ValueError, match='feedback rate > 0'):
+        DriftedInputs(codec, steps, targets, 0.05, 0.0)
+
+    run = prepare(tmp_path, steps, NETWORK, dict(TRAINING, input_noise=0.05), codec_config=SMALL, log=None)
+    history = fit(run, tmp_path, progress=False, log=None)
+    assert len(history) == 2 and all(np.isfinite(h['loss']) for h in history)

@@ -19,6 +19,83 @@ NON_COMMANDS = (
     'what is your name', 'the quick brown fox jumps over the lazy dog', 'thank you very much')
 
 
+# Voices for `speech.command_accuracy`: espeak-ng's English accents, each with voice variants (espeak-ng
+# -v ACCENT+VARIANT), at rates RATES, clean and in noise. The recogniser's settings were chosen on 'tuning'
+# only; the figures are on 'unseen', voices that no choice looked at.
+VOICE_GROUPS = {
+    'tuning': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'), ('', 'm1', 'm3', 'f1', 'f3', 'klatt')),
+    'unseen': (('en-gb', 'en-gb-x-gbclan', 'en-gb-x-gbcwmd', 'en-us-nyc'), ('m2', 'm5', 'm7', 'f2', 'f4', 'klatt3')),
+}
+RATES = (130, 145, 160, 175, 190, 205, 220)   # words per minute
+NOISE_SNR_DB = (None, 20, 10)                 # clean, and pink noise at these signal-to-noise ratios
+PHRASINGS = ('{verb} the {noun}', 'please {verb} the {noun}', '{verb} {noun}')
+
+
+def spoken_commands(group: str, seed: int = 0):
+    """Each 9x9 command once per noise level, in a voice, rate and phrasing drawn for it from ``group``:
+    dicts of text, verb, noun, voice, rate and snr (None: clean)."""
+    from ..language import dictionary
+    d = dictionary.load('9x9')
+    accents, variants = VOICE_GROUPS[group]
+    rng = np.random.default_rng([seed, list(VOICE_GROUPS).index(group)])
+    for snr in NOISE_SNR_DB:
+        for verb, noun in itertools.product(d.verbs, d.nouns):
+            variant = variants[rng.integers(len(variants))]
+            voice = accents[rng.integers(len(accents))] + (f'+{variant}' if variant else '')
+            text = PHRASINGS[rng.integers(len(PHRASINGS))].format(verb=verb, noun=noun)
+            yield dict(text=text, verb=verb, noun=noun, voice=voice, rate=int(RATES[rng.integers(len(RATES))]),
+                       snr=snr)
+
+
+def pink_noise(count: int, rng: np.random.Generator) -> np.ndarray:
+    """Pink (1/f power) noise of unit RMS."""
+    white = rng.normal(0, 1, count)
+    pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(count // 2 + 1) + 1), count)
+    return pink / pink.std()
+
+
+def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:
+    """16 kHz speech with ``pad_s`` of room before and after, in pink noise ``snr_db`` below the speech's
+    level (its frames within 30 dB of the loudest, as the recogniser measures it); None: no noise."""
+    from ..language.speech import RATE, frame_rms
+    x = np.concatenate([np.zeros(int(pad_s * RATE)), samples.astype(np.float64), np.zeros(int(pad_s * RATE))])
+    if snr_db is not None:
+        rms = frame_rms(samples)
+        level = np.sqrt((rms[rms >= rms.max() * 10 ** (-30 / 20)] ** 2).mean())
+        x += pink_noise(len(x), np.random.default_rng(seed)) * level * 10 ** (-snr_db / 20)
+    return np.clip(np.round(x), -32768, 32767).astype(np.int16)
+
+
+def heard_commands(recognizer, parser, commands, progress: bool = False) -> list[dict]:
+    """Each spoken command (``spoken_commands``) recognised: the dict with 'outcome' added, 'exact' (the
+    parser gets the spoken verb and noun), 'wrong' (accepted with another verb or noun) or 'rejected',
+    and 'heard' (the recogniser's reason)."""
+    from tqdm import tqdm
+
+    from ..language.speech import to_model_audio
+    results = []
+    for i, c in enumerate(tqdm(list(commands), unit='utterance', disable=not progress, dynamic_ncols=True)):
+        audio = in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=i)
+        result = recognizer.recognise(audio)
+        parsed = parser.parse(result.text) if result.text else None
+        if parsed is None or not parsed.accepted:
+            outcome = 'rejected'
+        else:
+            outcome = 'exact' if (parsed.verb_word, parsed.noun_word) == (c['verb'], c['noun']) else 'wrong'
+        results.append({**c, 'outcome': outcome, 'heard': result.reason})
+    return results
+
+
+def tally(results: list[dict]) -> dict:
+    """{'all': {'exact', 'wrong', 'rejected', 'total'}, 'snr clean'/'snr 20 dB'/...: the same}."""
+    def count(rs):
+        return {**{k: sum(r['outcome'] == k for r in rs) for k in ('exact', 'wrong', 'rejected')}, 'total': len(rs)}
+    out = {'all': count(results)}
+    for snr in NOISE_SNR_DB:
+        out['clean' if snr is None else f'{snr} dB'] = count([r for r in results if r['snr'] == snr])
+    return out
+
+
 def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray, int]:
     """espeak-ng's rendering of ``text``: (int16 samples, rate)."""
     if shutil.which('espeak-ng') is None:
@@ -53,7 +130,8 @@ def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
 
 
 def speech_figures() -> list[Figure]:
-    """speech.command_accuracy and speech.false_commands."""
+    """speech.voices_exact, speech.wrong_commands and speech.rejected over many voices and noise levels;
+    speech.command_accuracy (two en-us voices) and speech.false_commands."""
     from ..language import dictionary
     from ..language.command_parser import CommandParser
     from ..language.speech import Recognizer, to_model_audio
@@ -85,11 +163,26 @@ def speech_figures() -> list[Figure]:
             false.append(f'{name} -> {result.text!r}')
     voices = ', '.join(f'espeak-ng -v {v} -s {s}' for v, s in VOICES)
     print(f'speech voices: {voices}')
+    unseen = tally(heard_commands(recognizer, parser, spoken_commands('unseen')))
+    accents, variants = VOICE_GROUPS['unseen']
+    print(f'speech, unseen voices ({", ".join(accents)} with variants {", ".join(variants)}; rates '
+          f'{RATES[0]}-{RATES[-1]}; {", ".join(PHRASINGS)}):')
+    for level, c in unseen.items():
+        print(f'  {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, rejected {c["rejected"]}')
     for m in misses:
         print(f'  missed {m}')
     for f in false:
         print(f'  false command {f}')
-    return [Figure('speech.command_accuracy', 100.0 * right / total, '%', '>= 95',
+    every = unseen['all']
+    where = (f'{every["total"]} utterances: the 81 commands, clean and in pink noise at 20 and 10 dB SNR, in '
+             f'{len(accents) * len(variants)} espeak-ng voices no setting was chosen on (VOICE_GROUPS["unseen"])')
+    return [Figure('speech.voices_exact', 100.0 * every['exact'] / every['total'], '%', '>= 97',
+                   f'{every["exact"]}/{where}; exact = the parser gets the spoken verb and noun'),
+            Figure('speech.wrong_commands', 100.0 * every['wrong'] / every['total'], '%', '<= 0.5',
+                   f'{every["wrong"]}/{where}, accepted with the wrong verb or noun'),
+            Figure('speech.rejected', 100.0 * every['rejected'] / every['total'], '%', '',
+                   f'{every["rejected"]}/{where}, rejected (say it again)'),
+            Figure('speech.command_accuracy', 100.0 * right / total, '%', '>= 95',
                    f'{right}/{total}: the {len(d.verbs)}x{len(d.nouns)} "VERB the NOUN" commands, {voices}; '
                    f'exact = the parser gets the spoken verb and noun'),
             Figure('speech.false_commands', float(len(false)), 'commands', '<= 0',

@@ -21,6 +21,7 @@ from icub_sim_bridge.simulator import ICubSim, SimConfig
 from som_codec import layout
 
 from ..language.dictionary import Dictionary
+from ..learning.drift import smooth_error
 from .controller import MTRNNController
 
 SETTLE_TICKS = 10   # as the bridge: the object settles before it is judged
@@ -152,21 +153,14 @@ class Replay:
     MTRNNController), with a smooth error of RMS ``sigma`` (normalised joint units, per joint) added: what
     a network that reproduced the demonstration up to a closed-loop RMS of ``sigma`` would do.
 
-    A network's error drifts slowly rather than jitters; so per torso and arm joint the error is an offset
-    plus two sines of 0.1-0.5 Hz (periods of 2-10 s, against an action of 5 s), random in amplitude and
-    phase, scaled to RMS ``sigma`` over the action.
+    A network's error drifts slowly rather than jitters; so per torso and arm joint the error is
+    ``drift.smooth_error``: an offset plus two slow sines, scaled to RMS ``sigma`` over the action.
     """
 
     def __init__(self, steps: np.ndarray, sigma: float = 0.0, seed: int = 0):
         lo, hi = layout.limits()
         motor = layout.MODALITIES['motor']
-        rng = np.random.default_rng(seed)
-        count, joints = steps.shape[0], motor.stop - motor.start
-        t = np.arange(count)[:, None] * 0.05
-        error = rng.standard_normal(joints) + sum(
-            rng.standard_normal(joints) * np.sin(2 * np.pi * rng.uniform(0.1, 0.5, joints) * t
-                                                 + rng.uniform(0, 2 * np.pi, joints)) for _ in range(2))
-        error *= sigma / np.maximum(np.sqrt((error ** 2).mean(0)), 1e-12)
+        error = smooth_error(np.random.default_rng(seed), (1, steps.shape[0], motor.stop - motor.start), sigma)[0]
         self.targets = np.clip(steps[:, motor] + error, 0, 1) * (hi[motor] - lo[motor]) + lo[motor]
         self.t = 0
 

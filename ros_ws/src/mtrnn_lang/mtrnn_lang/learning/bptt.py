@@ -84,6 +84,9 @@ class BPTT(torch.autograd.Function):
 
     ``index``: the minibatch is these sequences of ``targets`` (the kernel reads them in place; the
     Python pass gathers them). ``predictions=False``: log_pred is None and the kernel does not write it.
+    ``inputs`` (stored as ``targets`` are; None = the targets): what stands for y* where y* is an input,
+    x_io(0) and the feedback mix, while the loss stays against the targets (training's input noise,
+    ``drift.py``). No gradient flows into them.
 
     ``precision='bf16'`` (the fused kernel, float32 targets) is the mixed pass: every product's operands
     (W, x(t), g(t)) in bfloat16, its accumulation in float32 inside oneDNN (AMX where the CPU has it), its
@@ -97,9 +100,13 @@ gradient multiplies g(1) by the bf16-rounded wk). ``'fp32'`` (or 'tf32')
 
     @staticmethod
     def forward(ctx, W, b, context0, targets, index, mask, inv_tau, r, groups, workspace, precision='fp32',
-                predictions=True):
+                predictions=True, inputs=None):
         fused = kernel.get() if _kernel_takes(targets) else None
+        if inputs is not None and (inputs.shape != targets.shape or inputs.stride() != targets.stride()
+                                   or inputs.dtype != targets.dtype):
+            raise ValueError(f'inputs {tuple(inputs.shape)} must be stored as the targets {tuple(targets.shape)} are')
         if index is not None and fused is None:          # the Python pass reads a gathered minibatch
+            inputs = None if inputs is None else minibatch(inputs, index)
             targets, index = minibatch(targets, index), None
         batch = targets.shape[0] if index is None else index.numel()
         _, steps, io = targets.shape
@@ -130,12 +137,14 @@ gradient multiplies g(1) by the bf16-rounded wk). ``'fp32'`` (or 'tf32')
         if fused is not None:
             bounds = _bounds(groups)                     # the SOM groups, as the kernel reads them (backward too)
             rates = r.expand(io).contiguous() if torch.is_tensor(r) else targets.new_full((io,), float(r))
-            cross_rows = fused.forward(wt, b, context0, targets, rows, inv_tau, rates, bounds, X, Y, LP, ROWS_PER_TASK)
+            cross_rows = fused.forward(wt, b, context0, targets, targets if inputs is None else inputs, rows, inv_tau,
+                                       rates, bounds, X, Y, LP, ROWS_PER_TASK)
             for written in (X, Y):                       # through raw pointers: autograd's version check must see it
                 torch.autograd.graph.increment_version(written)
             cross = (-cross_rows.sum() / batch).to(targets.dtype)
         else:
-            cross = _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP)
+            cross = _forward_steps(wt, b, context0, targets, targets if inputs is None else inputs, inv_tau, r,
+                                   groups, buf, LP)
         log_pred = LP.transpose(0, 1) if LP.dim() == 3 else None
         ctx.save_for_backward(wk if mixed else wm, mask, inv_tau, targets, rows, X, Y)
         ctx.r, ctx.groups, ctx.lease, ctx.bufs, ctx.fused, ctx.bounds = r, groups, lease, buf, fused, bounds
@@ -150,7 +159,7 @@ gradient multiplies g(1) by the bf16-rounded wk). ``'fp32'`` (or 'tf32')
         if grad_cross is None:                           # only log_pred was differentiated (gradcheck does)
             if ctx.lease is not None:
                 ctx.lease.held = False
-            return (None,) * 12
+            return (None,) * 13
         weights, mask, inv_tau, targets, rows, X, Y = ctx.saved_tensors   # wk (bf16) for the mixed pass, else wm
         r, groups, lease = ctx.r, ctx.groups, ctx.lease
         batch, io = Y.shape[1], Y.shape[2]
@@ -185,7 +194,7 @@ gradient multiplies g(1) by the bf16-rounded wk). ``'fp32'`` (or 'tf32')
             grad_w = torch.mul(product, mask * inv_tau[:, None])
         if lease is not None:
             lease.held = False
-        return grad_w, grad_b, grad_c0, None, None, None, None, None, None, None, None, None
+        return grad_w, grad_b, grad_c0, None, None, None, None, None, None, None, None, None, None
 
 
 def _adjoint_scale(like: torch.Tensor, r, io: int) -> torch.Tensor:
@@ -218,17 +227,17 @@ def _bounds(groups) -> torch.Tensor:
 ROWS_PER_TASK = 8   # the fused kernel splits a step's element-wise pass over threads, at least this many rows each
 
 
-def _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP) -> torch.Tensor:
+def _forward_steps(wt, b, context0, targets, inputs, inv_tau, r, groups, buf, LP) -> torch.Tensor:
     """BPTT's forward steps as PyTorch ops (where the fused kernel is not built): fills X, Y and LP;
-    returns the cross-entropy."""
+    returns the cross-entropy. ``inputs`` stand for the targets as the network's input (x(0), the mix)."""
     batch, steps, io = targets.shape
     U, X, Y, pre = buf['U'], buf['X'], buf['Y'], buf['pre']    # potentials u(0..T-1), inputs x(0..T-2), y(1..T-1)
     U[0, :, :io] = 0
     U[0, :, io:] = context0
-    X[0, :, :io] = targets[:, 0]
+    X[0, :, :io] = inputs[:, 0]
     runs = _equal_runs(groups)
     # Every step's views made once (slicing in the loop costs as much as a small kernel).
-    u_all, u_ctx, y_all, target_t = U.unbind(0), U[..., io:].unbind(0), Y.unbind(0), targets.unbind(1)
+    u_all, u_ctx, y_all, input_t = U.unbind(0), U[..., io:].unbind(0), Y.unbind(0), inputs.unbind(1)
     x_all, x_ctx, x_io = X.unbind(0), X[..., io:].unbind(0), X[..., :io].unbind(0)
     u_runs = [_grouped(U[1:], *run).unbind(0) for run in runs]
     y_runs = [_grouped(Y, *run).unbind(0) for run in runs]
@@ -239,7 +248,7 @@ def _forward_steps(wt, b, context0, targets, inv_tau, r, groups, buf, LP) -> tor
         for u_run, y_run in zip(u_runs, y_runs):     # y(t+1): softmax groups of one size in one call
             torch.softmax(u_run[t], -1, out=y_run[t])
         if t + 1 < steps - 1:
-            torch.lerp(y_all[t], target_t[t + 1], r, out=x_io[t + 1])
+            torch.lerp(y_all[t], input_t[t + 1], r, out=x_io[t + 1])
     for run in runs:                                 # log y(1..T-1), for all steps at once
         torch.log_softmax(_grouped(U[1:], *run), -1, out=_grouped(LP, *run))
     target = targets[:, 1:].transpose(0, 1)            # y*(1..T-1), as a view (step, batch, unit)

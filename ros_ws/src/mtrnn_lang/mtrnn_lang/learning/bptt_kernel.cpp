@@ -198,7 +198,8 @@ inline S from_float(T v) {
 // the CPU has it) and all else in float: the bias, potentials, softmaxes, logs, the loss and the feedback mix.
 template <typename T, typename S>
 void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::Tensor& context0,
-                  const torch::Tensor& targets, const int64_t* index, const torch::Tensor& inv_tau,
+                  const torch::Tensor& targets, const torch::Tensor& inputs, const int64_t* index,
+                  const torch::Tensor& inv_tau,
                   const torch::Tensor& rates, const Groups& groups, torch::Tensor& X, torch::Tensor& Y,
                   torch::Tensor& LP, torch::Tensor& cross_rows, int64_t grain) {
   constexpr bool mixed = !std::is_same_v<S, T>;
@@ -209,7 +210,7 @@ void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::
   U[0].narrow(1, io, n - io).copy_(context0);
   {
     FlushDenormals flush;
-    Rows<T> first = Steps<T>(targets, 1)(0, index);
+    Rows<T> first = Steps<T>(inputs, 1)(0, index);
     Rows<S> x0 = Steps<S>(X)(0);
     for (int64_t i = 0; i < batch; ++i)
       for (int64_t j = 0; j < io; ++j) {
@@ -225,14 +226,16 @@ void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::
   std::optional<PackedProduct> product;
   if constexpr (mixed) product.emplace(wt, batch);
   const bool keep_lp = LP.numel() > 0;                  // log y is written only for a caller that wants it
-  const Steps<T> u_at(U), tgt_at(targets, 1), lp_at(keep_lp ? LP : U);
+  const Steps<T> u_at(U), tgt_at(targets, 1), in_at(inputs, 1), lp_at(keep_lp ? LP : U);
   const Steps<S> x_at(X), y_at(Y);
+  const bool own_inputs = inputs.data_ptr() != targets.data_ptr();   // inputs other than the targets (noise)
   const std::vector<torch::Tensor> x_steps = X.unbind(0);
   for (int64_t t = 0; t < steps - 1; ++t) {
     torch::Tensor w_x = pre;
     if constexpr (mixed) w_x = (*product)(x_steps[t], pre);   // W x(t), the bias added in float below
     else at::addmm_out(pre, b, x_steps[t], wt);                // W x(t) + b
-    const Rows<T> u_now = u_at(t % 2), u_next = u_at((t + 1) % 2), tgt = tgt_at(t + 1, index);
+    const Rows<T> u_now = u_at(t % 2), u_next = u_at((t + 1) % 2), tgt = tgt_at(t + 1, index),
+                  in = in_at(t + 1, index);
     const Rows<S> p(static_cast<S*>(w_x.data_ptr()), w_x.stride(0)), y = y_at(t);
     const Rows<T> lp = lp_at(keep_lp ? t : 0);
     const bool more = t + 1 < steps - 1;                // is y(t+1) fed back as part of x(t+1)?
@@ -244,6 +247,7 @@ void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::
       std::vector<T> y_row(mixed ? io : 0), lp_row(keep_lp ? 0 : io);   // y(t+1) in float; log y, unkept
       const auto prefetch = [&](int64_t row) {
         prefetch_row(tgt[row], io);
+        if (own_inputs && more) prefetch_row(in[row], io);
         prefetch_row(y[row], io);                       // lines this row writes
         if (more) prefetch_row(x_next[row], n);
       };
@@ -289,7 +293,8 @@ void forward_impl(const torch::Tensor& wt, const torch::Tensor& b, const torch::
         if (more) {
           T* xi;
           if constexpr (mixed) xi = scratch.data(); else xi = x_next[i];
-          for (int64_t j = 0; j < io; ++j) xi[j] = lerp(yi[j], ti[j], r[j]);   // (1 - r) y + r y*
+          const T* ini = in[i];                         // y*, or the noisy inputs that stand for it
+          for (int64_t j = 0; j < io; ++j) xi[j] = lerp(yi[j], ini[j], r[j]);   // (1 - r) y + r y*
           for (int64_t j = io; j < n; ++j) xi[j] = T(1) / (T(1) + fast_exp(-un[j]));
           if constexpr (mixed) to_bf16_row(xi, x_next[i], n);
         }
@@ -413,11 +418,16 @@ static const int64_t* rows_of(const torch::Tensor& targets, const torch::Tensor&
 
 // X (T-1, batch, n), Y and LP (T-1, batch, io) are filled (LP only if not empty; Y and X in bf16 for the mixed pass); returns the cross-entropy's sum per step and row,
 // sum_units y* log y, in float64. The minibatch is the sequences ``index`` of targets (all, if empty).
+// ``inputs`` (the targets' shape and strides) stands for the targets where they are the network's input: x(0)
+// and the feedback mix; the loss is against the targets. Pass the targets themselves for the plain pass.
 torch::Tensor forward(torch::Tensor wt, torch::Tensor b, torch::Tensor context0, torch::Tensor targets,
-                      torch::Tensor index, torch::Tensor inv_tau, torch::Tensor rates, torch::Tensor group_bounds,
+                      torch::Tensor inputs, torch::Tensor index, torch::Tensor inv_tau, torch::Tensor rates, torch::Tensor group_bounds,
                       torch::Tensor X, torch::Tensor Y, torch::Tensor LP, int64_t grain) {
-  for (auto* t : {&wt, &b, &context0, &targets, &index, &X, &Y, &LP}) check(*t, "every tensor");
+  for (auto* t : {&wt, &b, &context0, &targets, &inputs, &index, &X, &Y, &LP}) check(*t, "every tensor");
   TORCH_CHECK(targets.stride(2) == 1, "bptt_kernel: targets need contiguous units");
+  TORCH_CHECK(inputs.sizes() == targets.sizes() && inputs.strides() == targets.strides() &&
+                  inputs.scalar_type() == targets.scalar_type(),
+              "bptt_kernel: inputs need the targets' shape, strides and dtype");
   TORCH_CHECK(targets.dim() == 3 && targets.size(1) >= 2, "bptt_kernel: sequences need at least two steps");
   TORCH_CHECK(inv_tau.numel() == wt.size(0) && rates.numel() == targets.size(2) &&
                   context0.size(1) == wt.size(0) - targets.size(2),
@@ -433,11 +443,11 @@ torch::Tensor forward(torch::Tensor wt, torch::Tensor b, torch::Tensor context0,
     TORCH_CHECK(targets.scalar_type() == torch::kFloat32 && wt.scalar_type() == torch::kBFloat16 &&
                     Y.scalar_type() == torch::kBFloat16,
                 "bptt_kernel: the bf16 pass takes float32 targets, bf16 weights, X and Y");
-    forward_impl<float, bf16_t>(wt, b, context0, targets, rows, inv_tau, rates, groups, X, Y, LP, cross_rows, grain);
+    forward_impl<float, bf16_t>(wt, b, context0, targets, inputs, rows, inv_tau, rates, groups, X, Y, LP, cross_rows, grain);
     return cross_rows;
   }
   AT_DISPATCH_FLOATING_TYPES(targets.scalar_type(), "bptt_forward", [&] {
-    forward_impl<scalar_t, scalar_t>(wt, b, context0, targets, rows, inv_tau, rates, groups, X, Y, LP, cross_rows, grain);
+    forward_impl<scalar_t, scalar_t>(wt, b, context0, targets, inputs, rows, inv_tau, rates, groups, X, Y, LP, cross_rows, grain);
   });
   return cross_rows;
 }

@@ -171,7 +171,7 @@ class MTRNN(nn.Module):
     def forward(self, targets: torch.Tensor, feedback_rate: float | None = None,
                 sequence_ids: torch.Tensor | None = None, return_states: bool = False,
                 entropy: torch.Tensor | None = None, fused: bool = True, rows: torch.Tensor | None = None,
-                predictions: bool = True):
+                predictions: bool = True, inputs: torch.Tensor | None = None):
         """Predict steps 1..T-1 of ``targets`` (batch, T, io) from step 0 and the mixed feedback.
 
         Returns (log predictions (batch, T-1, io), loss); with ``return_states`` also
@@ -180,7 +180,9 @@ class MTRNN(nn.Module):
         path (default) differentiates the loss only, not the returned predictions.
         ``rows``: the minibatch is these sequences of ``targets`` (the fused kernel reads
         them where they are; no copy is made). ``predictions=False``: the fused pass returns None for
-        the log predictions and does not write them (training wants the loss only).
+        the log predictions and does not write them (training wants the loss only). ``inputs`` (stored as
+        ``targets``): the network's input where the target would be, x(0) and the feedback mix, with the
+        loss still against ``targets`` (training's input noise); None: the targets.
         """
         r = self.feedback_rates(self.config.feedback_rate if feedback_rate is None else feedback_rate)
         if torch.is_tensor(r):
@@ -192,12 +194,13 @@ class MTRNN(nn.Module):
             if entropy is None:
                 entropy = target_entropy((targets if rows is None else minibatch(targets, rows))[:, 1:])
             log_pred, cross = BPTT.apply(self.W, self.b, u[:, io:], targets, rows, self.mask, self.inv_tau, r,
-                                         tuple(self.groups), self.workspace, self.precision, predictions)
+                                         tuple(self.groups), self.workspace, self.precision, predictions, inputs)
             return log_pred, cross - entropy.mean()
         if rows is not None:
             targets = minibatch(targets, rows)
+            inputs = None if inputs is None else minibatch(inputs, rows)
         u = self.initial_potentials(targets.shape[0], sequence_ids)
-        return unroll(self, u, targets, r, return_states, entropy)
+        return unroll(self, u, targets, r, return_states, entropy, inputs)
 
     def generate(self, first: torch.Tensor, steps: int, return_states: bool = False):
         """Closed loop (r = 0) from the first step only: (batch, steps, io) with step 0 = ``first``.
@@ -231,18 +234,20 @@ def closed_loop(model, first: torch.Tensor, steps: int, return_states: bool = Fa
     return (seq, torch.stack(contexts, dim=1)) if return_states else seq
 
 
-def unroll(model, state, targets: torch.Tensor, r, return_states: bool, entropy=None):
+def unroll(model, state, targets: torch.Tensor, r, return_states: bool, entropy=None, inputs=None):
     """The autograd training pass of any network (its ``stepper`` and ``context``) from the first
-    target, the input mixing prediction and target by the feedback rate r."""
+    target, the input mixing prediction and target by the feedback rate r. ``inputs``: what stands for
+    the targets as input (x(0) and the mix; None = the targets), the loss staying against the targets."""
     predict = model.stepper()
-    x_io = targets[:, 0]
+    inputs = targets if inputs is None else inputs
+    x_io = inputs[:, 0]
     logs, contexts = [], []
     for t in range(targets.shape[1] - 1):
         state, log_y = predict(state, x_io)                                    # prediction of step t+1
         logs.append(log_y)
         if return_states:
             contexts.append(model.context(state))
-        x_io = torch.lerp(log_y.exp(), targets[:, t + 1], r)                  # (1 - r) y + r y*
+        x_io = torch.lerp(log_y.exp(), inputs[:, t + 1], r)                   # (1 - r) y + r y*
     log_pred = torch.stack(logs, dim=1)                                       # (batch, T-1, io)
     loss = kl_divergence(targets[:, 1:], log_pred, entropy)
     if return_states:

@@ -101,6 +101,7 @@ class Prepared:
     train: TrainConfig
     targets: torch.Tensor      # (N, T, io) SOM codes of the training sequences
     split: dict                # the combinations kept out of training (split_of)
+    steps: np.ndarray | None = None   # (N, T, 43) the training sequences, normalised (what input noise moves)
 
 
 def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training: dict | None = None,
@@ -117,7 +118,7 @@ def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training:
         fields['per_sequence_init'] = len(steps)
     config = MTRNNConfig(**fields)
     targets = torch.from_numpy(codec.encode(steps).astype(np.float32))
-    return Prepared(codec, build(kind, config), config, TrainConfig(**(training or {})), targets, split)
+    return Prepared(codec, build(kind, config), config, TrainConfig(**(training or {})), targets, split, steps)
 
 
 def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = False, progress: bool = True,
@@ -135,6 +136,14 @@ def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = 
     if validation is not None and len(validation):
         def validate(model):
             return rms_table(model, prepared.codec, validation)['all']
+    inputs = None
+    if prepared.train.input_noise:
+        from .drift import DriftedInputs
+        rates = prepared.model.feedback_rates(prepared.network.feedback_rate)
+
+        def inputs(stored):
+            return DriftedInputs(prepared.codec, prepared.steps, stored, prepared.train.input_noise, rates,
+                                 prepared.train.seed)
     return train(prepared.model, prepared.targets, Path(out), prepared.train, prepared.codec.arrays(),
                  meta={**(meta or {}), 'split': prepared.split}, resume=resume, progress=progress,
-                 log=log or (lambda _message: None), validate=validate)
+                 log=log or (lambda _message: None), validate=validate, inputs=inputs)

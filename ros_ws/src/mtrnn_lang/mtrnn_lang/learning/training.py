@@ -43,6 +43,8 @@ class TrainConfig:
     checkpoint_every: int = 25    # epochs
     validate_every: int = 50      # epochs between closed-loop RMS checks on the validation sequences, if any
     patience: int = 8             # stop after this many checks without a lower validation RMS (0 = never)
+    input_noise: float = 0.0      # RMS (normalised joint units) of a drift added to the fed-back torso and arm
+    #                               joints at every step, drawn anew each epoch (drift.py; 0 = off)
     precision: str = 'auto'       # the pass's arithmetic: auto, fp32, bf16 (CPU) or tf32 (CUDA); see precision.py
     device: str = 'auto'          # cpu, cuda, or auto (cuda where PyTorch sees a GPU)
     seed: int = 0
@@ -89,8 +91,12 @@ def _tensorboard(out: Path, start_epoch: int, log):
 
 def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, codec_arrays: dict,
           meta: dict | None = None, resume: bool = False, progress: bool = True, log=print,
-          validate: Callable[[torch.nn.Module], float] | None = None) -> list[dict]:
+          validate: Callable[[torch.nn.Module], float] | None = None,
+          inputs: Callable[[torch.Tensor], Callable[[int], torch.Tensor]] | None = None) -> list[dict]:
     """Train ``model`` on coded sequences ``targets`` (N, T, io); checkpoints and logs under ``out``.
+
+    ``inputs(stored_targets)``, if given, makes the function of the epoch that returns what stands for the
+    targets as the network's input that epoch, stored as ``stored_targets`` are (``drift.DriftedInputs``).
 
     ``validate(model)``, if given, is the closed-loop RMS on the validation sequences: measured every
     ``cfg.validate_every`` epochs, the network with the lowest is kept in ``out/best.pt`` (what
@@ -104,7 +110,7 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
     precision = arithmetic.apply(model, arithmetic.resolve(cfg.precision, device))
     try:
         return _train(model, targets, out, cfg, codec_arrays, meta, resume, progress, log, validate, device,
-                      precision)
+                      precision, inputs)
     finally:                                      # the network leaves as it came: on the CPU, its own arithmetic
         if isinstance(model, MTRNN):
             model.workspace.clear()
@@ -112,7 +118,8 @@ def train(model: MTRNN, targets: torch.Tensor, out: Path, cfg: TrainConfig, code
         arithmetic.apply(model, 'fp32')
 
 
-def _train(model, targets, out, cfg, codec_arrays, meta, resume, progress, log, validate, device, precision):
+def _train(model, targets, out, cfg, codec_arrays, meta, resume, progress, log, validate, device, precision,
+           inputs=None):
     from tqdm import tqdm
 
     model.to(device)
@@ -151,8 +158,10 @@ def _train(model, targets, out, cfg, codec_arrays, meta, resume, progress, log, 
         t0 = time.perf_counter() - (history[-1].get('seconds', 0.0) if history else 0.0)
         entropy = target_entropy(targets[:, 1:])
         targets = step_major(targets)
+        epoch_inputs = None if inputs is None else inputs(targets)
         for epoch in bar:
-            loss = train_epoch(model, optimizer, targets, cfg, epoch, entropy)
+            loss = train_epoch(model, optimizer, targets, cfg, epoch, entropy,
+                               None if epoch_inputs is None else epoch_inputs(epoch))
             if not math.isfinite(loss):
                 log(f'loss became {loss} at epoch {epoch + 1}; stopped, the last good checkpoint is {ckpt}')
                 break
@@ -244,8 +253,11 @@ def step_major(targets: torch.Tensor) -> torch.Tensor:
 
 
 def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig, epoch: int,
-                entropy: torch.Tensor | None = None) -> float:
-    """One pass over the sequences; returns the mean loss. ``entropy``: target_entropy(targets), cached."""
+                entropy: torch.Tensor | None = None, inputs: torch.Tensor | None = None) -> float:
+    """One pass over the sequences; returns the mean loss. ``entropy``: target_entropy(targets), cached;
+    ``inputs``: the network's input in place of the targets (stored as they are; input noise)."""
+    if inputs is not None and not isinstance(model, MTRNN):
+        raise ValueError(f'input_noise trains the MTRNN only, not a {type(model).__name__}')
     n = targets.shape[0]
     batch = cfg.batch or n
     entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
@@ -261,7 +273,7 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
         optimizer.zero_grad(set_to_none=True)
         if isinstance(model, MTRNN):                      # its pass reads the minibatch in place, loss only
             _, loss = model(targets, sequence_ids=idx, entropy=entropy if whole else entropy[idx],
-                            rows=None if whole else idx.to(targets.device), predictions=False)
+                            rows=None if whole else idx.to(targets.device), predictions=False, inputs=inputs)
         else:
             part = targets if whole else minibatch(targets, idx)
             _, loss = model(part, sequence_ids=idx, entropy=entropy if whole else entropy[idx])
