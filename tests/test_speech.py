@@ -71,20 +71,55 @@ def test_unreadable_audio_says_what_to_do(tmp_path):
 @needs_espeak
 @pytest.mark.parametrize('text, voice, speed', [
     ('push the cup', 'en-us', 160), ('slide left the tractor', 'en-us', 200),
-    ('lift the ball', 'en-us', 160), ('grasp the spiky', 'en-us', 175), ('touch the bus', 'en-us', 140)])
+    ('lift the ball', 'en-us', 160), ('reach the modi', 'en-us', 175), ('touch the bus', 'en-us', 140)])
 def test_recognises_spoken_commands(recognizer, text, voice, speed):
     result = recognizer.recognise(speech.to_model_audio(*speak(text, voice, speed)))
     assert result.accepted, result.reason
     assert result.text == text and result.confidence >= recognizer.threshold
+    assert min(result.verb_posterior, result.noun_posterior) >= recognizer.min_posterior
+
+
+@needs_espeak
+def test_grasp_and_lift_too_alike_to_tell_are_refused_rather_than_misheard(recognizer):
+    """espeak-ng's en-us 'grasp' at 175 words/min sounds nearly as much like 'lift' (the acoustic model's view):
+    the command is refused, naming both, instead of performed as either; a lower min_posterior accepts it."""
+    audio = speech.to_model_audio(*speak('grasp the spiky', 'en-us', 175))
+    result = recognizer.recognise(audio)
+    assert not result.accepted and "'grasp' or 'lift'" in result.reason and 'say it again' in result.reason
+    assert result.noun_posterior >= recognizer.min_posterior > result.verb_posterior > 0.5
+    lenient = speech.Recognizer(recognizer.dictionary, min_posterior=0.5).recognise(audio)
+    assert lenient.accepted and lenient.text == 'grasp the spiky', lenient.reason
+
+
+@needs_espeak
+def test_a_command_that_could_be_another_is_not_accepted_but_says_what_it_could_be(recognizer, tmp_path):
+    """The verb and the noun must each beat their closest rival: with 'pear' and 'pair' both nouns (one
+    sound), 'push the pear' is refused naming both, while the verb, with no rival near, is sure."""
+    ok = recognizer.recognise(speech.to_model_audio(*speak('push the cup')))
+    assert ok.accepted and min(ok.verb_posterior, ok.noun_posterior) >= speech.MIN_POSTERIOR, ok.reason
+    assert ok.rivals[0] in dictionary.load('9x9').verbs and ok.rivals[0] != 'push'
+    mine = tmp_path / 'dictionary.yaml'
+    mine.write_text(dictionary.DEFAULT_FILE.read_text().replace('spiky: 0.8', 'spiky: 0.8\n      pear: 0.85\n'
+                                                                               '      pair: 0.9'))
+    homophones = speech.Recognizer(dictionary.load('9x9', mine))
+    rules = dict(line.rstrip(';').split(' = ') for line in
+                 speech.jsgf_grammar(homophones.dictionary, ('noun', 'pear')).splitlines() if ' = ' in line)
+    assert 'pair' in rules['<noun>'].split(' | ') and 'pear' not in rules['<noun>'].split(' | ')
+    assert 'push' in rules['<verb>'].split(' | ')
+    result = homophones.recognise(speech.to_model_audio(*speak('push the pear')))
+    assert not result.accepted
+    assert "'pear' or 'pair'" in result.reason or "'pair' or 'pear'" in result.reason, result.reason
+    assert 'say it again' in result.reason
+    assert result.noun_posterior < 0.6 and result.verb_posterior >= speech.MIN_POSTERIOR
 
 
 @needs_espeak
 def test_stereo_48k_file_is_recognised(recognizer, tmp_path):
-    x, rate = speak('pull the car')
+    x, rate = speak('push the cup')
     y = speech.resample(x.astype(float), rate, 48000)
     path = write_wav(tmp_path / 'stereo.wav', y, 48000, channels=2)
     result = recognizer.recognise_file(path)
-    assert result.accepted and result.text == 'pull the car', result.reason
+    assert result.accepted and result.text == 'push the cup', result.reason
 
 
 @needs_espeak

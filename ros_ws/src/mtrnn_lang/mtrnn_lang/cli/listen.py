@@ -22,6 +22,9 @@ def add_arguments(parser):
                         help='PCM WAV, any rate and channel count (default: the microphone)')
     parser.add_argument('--threshold', type=float, default=None,
                         help='confidence below which nothing is published (default: the speech module\'s 0.5)')
+    parser.add_argument('--min-posterior', type=float, default=None,
+                        help='how sure the verb and the noun must each be against their closest rival, 0-1 '
+                             '(default: the speech module\'s 0.88); lower accepts more and mishears more')
     parser.add_argument('--dictionary', default='9x9', help='dictionary name (default: %(default)s)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
     parser.add_argument('--wait', type=float, default=3.0,
@@ -35,7 +38,8 @@ def run(args) -> int:
     from ..language import dictionary, speech
 
     recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
-                                   speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold)
+                                   speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
+                                   speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior)
     if args.file is not None:
         try:
             results = [recognizer.recognise_file(args.file)]

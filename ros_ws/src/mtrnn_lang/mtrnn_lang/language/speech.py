@@ -14,7 +14,14 @@ command only when it passes three checks, each with its own reason:
    speech are left to silence or noise by the grammar's best path;
 3. confidence: the grammar path's acoustic score per speech frame, compared
    with the free phone loop's over the same audio (a likelihood ratio, the
-   classic garbage-model test), mapped to [0, 1] and held to a threshold.
+   classic garbage-model test), mapped to [0, 1] and held to a threshold;
+4. which command: the verb and the noun each clearly beat every other. The best
+   command of the grammar is held against the best of the grammar without its
+   verb (and the verb's synonyms) and the best without its noun; the score
+   margins give the verb's and the noun's posterior against their closest
+   rival, and a command is accepted only when both reach ``MIN_POSTERIOR``
+   ("heard 'lift' or 'reach'; say it again" otherwise). A rival that outscores
+   the grammar's own choice (its beam lost the better path) takes its place.
 """
 from __future__ import annotations
 
@@ -28,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .command_parser import CommandParser
 from .dictionary import Dictionary
 
 RATE = 16000                # Hz, what the acoustic model expects
@@ -37,11 +45,22 @@ SILENCE_RMS = 30.0          # int16 RMS of the loudest 10 ms below which audio i
 ACTIVE_RMS = 4500.0         # level the loud part of an utterance is normalised to
 MIN_SWING_DB = 3.0          # speech's frame level varies (std over loud frames) more than a tone's
 DITHER = 1.0               # LSB, each of the two uniform components of the dither
+# A room's noise floor where the recording has none: digital silence around a command is nothing the model
+# was trained on (with it, 45% of clean commands in the tuning voices were rejected or misheard). The
+# normalised audio's 10 ms frames quieter than FLOOR_RMS get pink noise of that RMS (-37 dB under the
+# speech); louder frames, the speech's own consonants among them, are left as they are.
+FLOOR_RMS = 60.0
 MAX_UNEXPLAINED = 0.4       # fraction of speech frames the grammar may leave to silence
 # confidence = logistic((ratio - CONF_CENTRE) / CONF_SCALE); ratio in log-likelihood units per speech frame
-CONF_CENTRE = -3.5
+CONF_CENTRE = -7.0          # chosen on the tuning voices (bench/speech.py VOICE_GROUPS), with the rivals' test
 CONF_SCALE = 3.0
 DEFAULT_THRESHOLD = 0.5     # = a grammar path CONF_CENTRE per speech frame from the phone loop's
+# The verb's (noun's) posterior against its closest rival: logistic(margin / POSTERIOR_SCALE), the margin
+# the rival's acoustic log-likelihood below the command's (pocketsphinx's log units, base 1.0001).
+POSTERIOR_SCALE = 100.0
+ALL_SENONES = True
+# 0.88 = a margin of 200: on the tuning voices 52% exact, 4.9% wrong, against 59% and 23% without the test.
+MIN_POSTERIOR = 0.88
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
 SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
 # The phone set of the bundled model (CMUdict's 39 phones); the phone loop uses one pseudo-word per phone.
@@ -64,6 +83,9 @@ class Recognition:
     speech_s: float = 0.0   # seconds of speech found
     margin: float = -math.inf  # grammar minus phone-loop acoustic log-likelihood per speech frame
     unexplained: float = 1.0   # fraction of speech frames the grammar left to silence
+    verb_posterior: float = 0.0   # the heard verb against its closest rival (0..1)
+    noun_posterior: float = 0.0
+    rivals: tuple[str, str] = ('', '')   # the closest other verb and noun ('' if none was found)
 
     @property
     def accepted(self) -> bool:
@@ -145,27 +167,45 @@ def normalise(x: np.ndarray) -> np.ndarray:
     # anything the model was trained on. Seeded, so a result does not vary between runs.
     rng = np.random.default_rng(len(x))
     y += rng.uniform(-DITHER, DITHER, len(y)) + rng.uniform(-DITHER, DITHER, len(y))
+    if FLOOR_RMS > 0:
+        quiet = np.repeat(frame_rms(y) < FLOOR_RMS, FRAME)
+        quiet = np.concatenate([quiet, np.zeros(len(y) - len(quiet), bool)])[:len(y)]
+        white = rng.normal(0, 1, len(y))
+        pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(len(y) // 2 + 1) + 1), len(y))
+        y[quiet] += pink[quiet] * (FLOOR_RMS / max(float(pink.std()), 1e-12))
     return np.clip(np.round(y), -32767, 32767).astype(np.int16)
 
 
 # ---------------------------------------------------------------------------- grammar
 
-def jsgf_grammar(d: Dictionary) -> str:
+def spoken_phrases(d: Dictionary, part: str) -> dict[str, str]:
+    """The phrases the grammar hears for ``part`` ('verb' or 'noun') -> the dictionary word each stands for."""
+    table = d.verbs if part == 'verb' else d.nouns
+    return {phrase: word for phrase, word in [*((w, w) for w in table), *d.synonyms.items()] if word in table}
+
+
+def jsgf_grammar(d: Dictionary, without: tuple[str, str] | None = None) -> str:
     """The JSGF grammar of spoken verb-noun commands, from the dictionary.
 
-    ``[please] [the] <verb> [the] <noun> [please]``: every verb and noun with its
+    ``[please] <verb> [the] <noun> [please]``: every verb and noun with its
     synonyms, and of the dictionary's fillers only ``SPOKEN_FILLERS``. Each extra
     optional word is one more way to explain noise or a non-command as a command;
-    with all of them, 26 of 40 non-command sentences were heard as commands.
+    with all of them, 26 of 40 non-command sentences were heard as commands. An
+    article before the verb let "pull the cup" be heard as "the lift cup": without
+    it 163 of the 243 tuning utterances were right, against 154.
+    ``without`` ('verb' or 'noun', a dictionary word): the same grammar without that word and its
+    synonyms, the competitor a heard command's verb or noun is held against (``Recognizer``).
     """
-    verbs = sorted({*d.verbs, *(s for s, w in d.synonyms.items() if w in d.verbs)})
-    nouns = sorted({*d.nouns, *(s for s, w in d.synonyms.items() if w in d.nouns)})
+    def phrases(part):
+        return sorted(p for p, w in spoken_phrases(d, part).items() if without != (part, w))
+    verbs, nouns = phrases('verb'), phrases('noun')
     polite = [w for w in SPOKEN_FILLERS['polite'] if w in d.fillers]
     article = [w for w in SPOKEN_FILLERS['article'] if w in d.fillers]
     pre = post = f'[{" | ".join(polite)}] ' if polite else ''
     art = f'[{" | ".join(article)}] ' if article else ''
-    lines = ['#JSGF V1.0;', f'grammar {re.sub(r"[^A-Za-z0-9_]", "_", "commands_" + d.name)};',
-             f'public <command> = {pre}{art}<verb> {art}<noun> {post}'.rstrip() + ';',
+    name = 'commands_' + d.name + (f'_without_{without[1]}' if without else '')
+    lines = ['#JSGF V1.0;', f'grammar {re.sub(r"[^A-Za-z0-9_]", "_", name)};',
+             f'public <command> = {pre}<verb> {art}<noun> {post}'.rstrip() + ';',
              '<verb> = ' + ' | '.join(verbs) + ';',
              '<noun> = ' + ' | '.join(nouns) + ';']
     return '\n'.join(lines) + '\n'
@@ -218,18 +258,23 @@ def missing_words(d: Dictionary) -> list[str]:
 class Recognizer:
     """Recognises one utterance at a time against the dictionary's grammar."""
 
-    def __init__(self, dictionary: Dictionary, threshold: float = DEFAULT_THRESHOLD):
+    def __init__(self, dictionary: Dictionary, threshold: float = DEFAULT_THRESHOLD,
+                 min_posterior: float = MIN_POSTERIOR):
         import pocketsphinx
 
         self.dictionary = dictionary
         self.threshold = threshold
+        self.min_posterior = min_posterior   # the verb's and the noun's, against their closest rivals
         missing = missing_words(dictionary)
         if missing:
             raise ValueError(f'no pronunciation for {missing}: CMUdict lacks them and they do not split into '
                              f'known words; spell them as separate words in the dictionary')
         # bestpath off: the lattice pass truncates FSG hypotheses; topn 16: more Gaussians, better scores.
-        self.decoder = pocketsphinx.Decoder(lm=None, bestpath=False, topn=16, loglevel='FATAL',
-                                            logfn=os.devnull)
+        # compallsen: every senone scored in every frame, so that each frame's scores are normalised by the
+        # same best senone in every search and the searches' path scores compare (the rivals, the phone loop);
+        # scoring only the active ones, a smaller grammar's best path could outscore the full grammar's.
+        self.decoder = pocketsphinx.Decoder(lm=None, bestpath=False, topn=16, compallsen=ALL_SENONES,
+                                            loglevel='FATAL', logfn=os.devnull)
         known = _cmudict()
         extra = [(w, pronunciation(w)) for phrase in dictionary.vocabulary() for w in phrase.split()
                  if w not in known]
@@ -238,6 +283,13 @@ class Recognizer:
             self.decoder.add_word(word, phones, i == len(extra) - 1)
         self.grammar = jsgf_grammar(dictionary)
         self.decoder.add_jsgf_string('command', self.grammar)
+        # The rivals' searches: the grammar without one verb or one noun (and its synonyms).
+        self._parser = CommandParser(dictionary)
+        self._without = {}
+        for part, table in (('verb', dictionary.verbs), ('noun', dictionary.nouns)):
+            for i, word in enumerate(table):
+                self._without[part, word] = f'without_{part}_{i}'
+                self.decoder.add_jsgf_string(f'without_{part}_{i}', jsgf_grammar(dictionary, (part, word)))
         self.decoder.add_jsgf_string('phones', _phone_loop_grammar())
         self._logmath = self.decoder.get_logmath()
         # Cepstral mean at the start of every utterance: otherwise the decoder carries it over from the
@@ -284,7 +336,47 @@ class Recognizer:
         if confidence < self.threshold:
             return Recognition(None, confidence, f'low confidence {confidence:.2f} < {self.threshold:.2f} '
                                                  f'for {text!r}', **facts)
-        return Recognition(text, confidence, f'heard {text!r} (confidence {confidence:.2f})', **facts)
+        text, (p_verb, p_noun), rivals = self._which_command(x, text, score)
+        facts.update(heard=text, verb_posterior=p_verb, noun_posterior=p_noun, rivals=rivals)
+        verb, noun = self._words(text)
+        unsure = [f'{word!r} or {rival!r}' for word, rival, p in ((verb, rivals[0], p_verb), (noun, rivals[1], p_noun))
+                  if p < self.min_posterior]
+        if unsure:
+            return Recognition(None, confidence, f'heard {" and ".join(unsure)} (posterior {min(p_verb, p_noun):.2f} '
+                                                 f'< {self.min_posterior:.2f}); say it again', **facts)
+        return Recognition(text, confidence, f'heard {text!r} (confidence {confidence:.2f}, verb {p_verb:.2f}, '
+                                             f'noun {p_noun:.2f})', **facts)
+
+    def _words(self, text: str) -> tuple[str, str]:
+        parsed = self._parser.parse(text)
+        return parsed.verb_word, parsed.noun_word
+
+    def _which_command(self, x: np.ndarray, text: str, score: float
+                       ) -> tuple[str, tuple[float, float], tuple[str, str]]:
+        """The best command among the grammar's (``text``, ``score``) and its rivals' (the best without its
+        verb, the best without its noun); the verb's and the noun's posteriors; the closest rivals."""
+        scores = {text: score}
+        searched = set()
+        while True:
+            best = max(scores, key=scores.get)
+            verb, noun = self._words(best)
+            todo = [key for key in (('verb', verb), ('noun', noun)) if key not in searched]
+            if not todo:
+                break
+            for key in todo:                 # the rivals of the best so far (again where a rival beat it)
+                searched.add(key)
+                rival, rival_score, _ = self._decode(self._without[key], x)
+                if rival:
+                    scores[rival] = max(rival_score, scores.get(rival, -math.inf))
+        words = {t: self._words(t) for t in scores}
+        posteriors, rivals = [], []
+        for part in (0, 1):
+            others = [t for t in scores if words[t][part] != words[best][part]]
+            rival = max(others, key=scores.get) if others else None
+            margin = scores[best] - scores[rival] if rival else math.inf
+            posteriors.append(1.0 / (1.0 + math.exp(-min(margin, 50 * POSTERIOR_SCALE) / POSTERIOR_SCALE)))
+            rivals.append(words[rival][part] if rival else '')
+        return best, (posteriors[0], posteriors[1]), (rivals[0], rivals[1])
 
     def _decode(self, search: str, x: np.ndarray) -> tuple[str, float, list[tuple[str, int, int]]]:
         d = self.decoder

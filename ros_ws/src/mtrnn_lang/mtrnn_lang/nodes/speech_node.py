@@ -46,7 +46,10 @@ class SpeechNode(Node):
         threshold = float(declare(self, 'confidence_threshold', speech.DEFAULT_THRESHOLD,
                                   'publish only recognitions at least this confident', read_only=True,
                                   low=0.0, high=1.0))
-        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold)
+        sure = float(declare(self, 'min_posterior', speech.MIN_POSTERIOR,
+                             'publish only commands whose verb and noun each beat their closest rival this surely',
+                             read_only=True, low=0.0, high=1.0))
+        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold, sure)
         self.command_pub = self.create_publisher(String, Topic.COMMAND, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
         self.create_subscription(String, '~/wav', guarded(self, lambda msg: self.recognise_file(msg.data),
