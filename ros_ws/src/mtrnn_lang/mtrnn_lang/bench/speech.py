@@ -47,17 +47,10 @@ def spoken_commands(group: str, seed: int = 0):
                        snr=snr)
 
 
-def pink_noise(count: int, rng: np.random.Generator) -> np.ndarray:
-    """Pink (1/f power) noise of unit RMS."""
-    white = rng.normal(0, 1, count)
-    pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(count // 2 + 1) + 1), count)
-    return pink / pink.std()
-
-
 def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:
     """16 kHz speech with ``pad_s`` of room before and after, in pink noise ``snr_db`` below the speech's
     level (its frames within 30 dB of the loudest, as the recogniser measures it); None: no noise."""
-    from ..language.speech import RATE, frame_rms
+    from ..language.speech import RATE, frame_rms, pink_noise
     x = np.concatenate([np.zeros(int(pad_s * RATE)), samples.astype(np.float64), np.zeros(int(pad_s * RATE))])
     if snr_db is not None:
         rms = frame_rms(samples)
@@ -109,17 +102,17 @@ def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray
 
 def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
     """Non-speech 16 kHz clips: silence, noises, tones, babble and reversed speech."""
-    from ..language.speech import RATE, to_model_audio
+    from ..language.speech import RATE, pink_noise, to_model_audio
     rng = np.random.default_rng(seed)
     t = np.arange(int(seconds * RATE)) / RATE
     white = rng.normal(0, 1, len(t))
-    pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(len(t) // 2 + 1) + 1), len(t))
+    pink = pink_noise(len(t), np.random.default_rng(seed))       # from the same white noise as above
     brown = np.cumsum(white)
     babble = np.zeros(len(t))
     for sentence in NON_COMMANDS[:3]:   # three talkers at once
         x = to_model_audio(*speak(sentence, 'en-us', 170))[:len(t)]
         babble[:len(x)] += x / 2
-    clips = {'silence': np.zeros(len(t)), 'white noise': white * 3000, 'pink noise': pink / pink.std() * 3000,
+    clips = {'silence': np.zeros(len(t)), 'white noise': white * 3000, 'pink noise': pink * 3000,
              'brown noise': (brown - brown.mean()) / brown.std() * 3000,
              'tone 440 Hz': np.sin(2 * np.pi * 440 * t) * 12000,
              'chirp 200-3000 Hz': np.sin(2 * np.pi * (200 * t + 1400 * t ** 2 / seconds)) * 12000,

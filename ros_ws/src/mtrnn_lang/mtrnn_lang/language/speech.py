@@ -5,7 +5,7 @@ Plain logic, no ROS: the speech node and `mtrnn-lang listen` are thin adapters.
 Recognition is constrained by a JSGF grammar generated from the dictionary
 (fillers, verb, fillers, noun, fillers), so a word added to
 ``data/dictionary.yaml`` is heard without further work. An utterance becomes a
-command only when it passes three checks, each with its own reason:
+command only when it passes four checks, each with its own reason:
 
 1. there is speech: the audio is not silent, its level rises and falls as
    syllables do (a tone or steady noise does not), and a phone loop (any
@@ -56,11 +56,14 @@ CONF_CENTRE = -7.0          # chosen on the tuning voices (bench/speech.py VOICE
 CONF_SCALE = 3.0
 DEFAULT_THRESHOLD = 0.5     # = a grammar path CONF_CENTRE per speech frame from the phone loop's
 # The verb's (noun's) posterior against its closest rival: logistic(margin / POSTERIOR_SCALE), the margin
-# the rival's acoustic log-likelihood below the command's (pocketsphinx's log units, base 1.0001).
+# the rival's path score below the command's (the scores ``Recognizer._decode`` returns).
 POSTERIOR_SCALE = 100.0
-ALL_SENONES = True
-# 0.88 = a margin of 200: on the tuning voices 52% exact, 4.9% wrong, against 59% and 23% without the test.
+# 0.88 = a margin of 200. On the 243 utterances of the tuning voices 127 exact and 13 wrong, against 143
+# and 56 for the recogniser before the rivals' test.
 MIN_POSTERIOR = 0.88
+# Every senone scored in every frame (pocketsphinx's compallsen), so that the searches' scores compare: on
+# the tuning voices 13 wrong commands with it, 21 without. Each search takes about 4x longer.
+ALL_SENONES = True
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
 SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
 # The phone set of the bundled model (CMUdict's 39 phones); the phone loop uses one pseudo-word per phone.
@@ -151,6 +154,13 @@ def frame_rms(x: np.ndarray) -> np.ndarray:
     return np.sqrt((f ** 2).mean(axis=1))
 
 
+def pink_noise(count: int, rng: np.random.Generator) -> np.ndarray:
+    """Pink (1/f power) noise of unit RMS."""
+    white = rng.normal(0, 1, count)
+    pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(count // 2 + 1) + 1), count)
+    return pink / max(float(pink.std()), 1e-12)
+
+
 def normalise(x: np.ndarray) -> np.ndarray:
     """Scale so the loud part (frames within 30 dB of the loudest) has RMS ``ACTIVE_RMS``.
 
@@ -170,9 +180,7 @@ def normalise(x: np.ndarray) -> np.ndarray:
     if FLOOR_RMS > 0:
         quiet = np.repeat(frame_rms(y) < FLOOR_RMS, FRAME)
         quiet = np.concatenate([quiet, np.zeros(len(y) - len(quiet), bool)])[:len(y)]
-        white = rng.normal(0, 1, len(y))
-        pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(len(y) // 2 + 1) + 1), len(y))
-        y[quiet] += pink[quiet] * (FLOOR_RMS / max(float(pink.std()), 1e-12))
+        y[quiet] += pink_noise(len(y), rng)[quiet] * FLOOR_RMS
     return np.clip(np.round(y), -32767, 32767).astype(np.int16)
 
 
@@ -270,9 +278,9 @@ class Recognizer:
             raise ValueError(f'no pronunciation for {missing}: CMUdict lacks them and they do not split into '
                              f'known words; spell them as separate words in the dictionary')
         # bestpath off: the lattice pass truncates FSG hypotheses; topn 16: more Gaussians, better scores.
-        # compallsen: every senone scored in every frame, so that each frame's scores are normalised by the
-        # same best senone in every search and the searches' path scores compare (the rivals, the phone loop);
-        # scoring only the active ones, a smaller grammar's best path could outscore the full grammar's.
+        # compallsen (ALL_SENONES): each frame's scores are then normalised by the same best senone in every
+        # search, so the path scores of the rivals and the phone loop compare; scoring only the active ones, a
+        # smaller grammar's best path could outscore the full grammar's.
         self.decoder = pocketsphinx.Decoder(lm=None, bestpath=False, topn=16, compallsen=ALL_SENONES,
                                             loglevel='FATAL', logfn=os.devnull)
         known = _cmudict()
