@@ -164,3 +164,49 @@ def test_a_recorder_bag_without_a_command_is_named_and_skipped(tmp_path):
 def test_record_refuses_to_mix_bags_with_and_without_the_grasp_assist(dataset_dir):
     r = record(dataset_dir, '--verbs', 'lift', '--nouns', 'ball', '--locations', '1', '--no-grasp-assist')
     assert r.returncode == 2 and 'grasp assist on' in r.stderr, r.stderr
+
+
+def test_dagger_corrects_from_where_a_network_left_the_arm(dataset_dir, tmp_path):
+    """record --dagger: a network acts for the first ticks of each combination it was trained on (none it was
+    kept from), then the teacher takes over and performs the rest from the posture the network reached; the
+    bags join the recording, and the loader returns them beside the plain demonstrations."""
+    import shutil
+
+    from mtrnn_lang.learning.checkpoint import save_checkpoint
+    from mtrnn_lang.learning.mtrnn import MTRNN, MTRNNConfig
+    from mtrnn_lang.learning.recipe import split_of
+    from mtrnn_lang.learning.training import TrainConfig, make_optimizer
+    from som_codec.codec import Codec, CodecConfig
+    cfg = CodecConfig()
+    for m in ('language', 'vision', 'motor'):
+        getattr(cfg, m).epochs = 2
+    codec = Codec.fit(np.random.default_rng(0).uniform(0.1, 0.9, (4, 30, 43)), cfg, log=None)
+    model = MTRNN(MTRNNConfig(io_groups=tuple(s.units for s in codec.soms.values()), n_fast=8, n_slow=4))
+
+    def checkpoint(path, meta):
+        save_checkpoint(path, model, make_optimizer(model, TrainConfig(), 10), 0, [], codec.arrays(), TrainConfig(),
+                        meta)
+        return path
+    network = checkpoint(tmp_path / 'best.pt', {'split': split_of([('push', 'tractor')], [('lift', 'tractor')])})
+    out = tmp_path / 'dagger'
+    shutil.copytree(dataset_dir, out)
+    args = ('--verbs', 'lift', 'push', '--nouns', 'ball', 'tractor', '--locations', '1', '--workers', '1')
+    r = record(out, '--dagger', str(network), '--hand-over', '40', *args)
+    assert r.returncode == 0 and '2 demonstrations: 0 already recorded, 2 to go' in r.stdout, r.stdout + r.stderr
+    rows = [json.loads(line) for line in (out / 'manifest.jsonl').read_text().splitlines()]
+    corrections = [row for row in rows if row['hand_over']]
+    assert sorted((row['verb'], row['noun']) for row in corrections) == [('lift', 'ball'), ('push', 'ball')]
+    assert all(row['bag'].endswith('_h40') and row['lead'] == str(network) for row in corrections)
+    ds = load(out).select(verbs=['push'], nouns=['ball'], locations=[1])
+    assert len(ds) == 2
+    plain, corrected = (ds.steps[i] for i in np.argsort(['_h40' in bag for bag in ds.bags]))
+    motor = slice(8, STEP_DIM)                     # torso and arms, normalised
+
+    def gap(a, b):
+        return float(np.sqrt(((a[..., motor] - b[..., motor]) ** 2).mean()))
+    led, finished = gap(corrected[20:40], plain[20:40]), gap(corrected[-5:], plain[-5:])
+    assert led > 0.02 and finished < led / 2, (led, finished)   # the network went its own way; the teacher came back
+    r = record(out, '--dagger', str(checkpoint(tmp_path / 'old.pt', {})), *args)
+    assert r.returncode == 2 and 'leak' in r.stderr
+    r = record(out, '--dagger', str(network), '--hand-over', '0', *args)
+    assert r.returncode == 2 and 'within 1..99' in r.stderr

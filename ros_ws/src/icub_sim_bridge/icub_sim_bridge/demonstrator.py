@@ -145,19 +145,27 @@ class Demonstrator:
 
     def demonstrate(self, verb: str, noun: str, location: int, seed: int = 0,
                     on_tick: Callable[[int], None] | None = None,
-                    on_start: Callable[[], None] | None = None) -> Demonstration:
+                    on_start: Callable[[], None] | None = None,
+                    lead: Callable[[int, np.ndarray], np.ndarray] | None = None,
+                    hand_over: int = 0) -> Demonstration:
         """Reset the scene, fixate, and perform ``verb`` on ``noun`` at ``location``.
 
         ``on_start`` runs once the head has fixated, before the first of the 100
         ticks (the command is published there); ``on_tick(t)`` after each tick.
+
+        ``lead(t, measured_joints)`` (41 motor targets), if given, acts for the ticks before ``hand_over``
+        (a network, as it would on its own); from there the teacher takes over and performs the rest of the
+        verb from the posture and the object pose that the lead left: the keyframes after ``hand_over``,
+        reached from where the arm is. What a network is shown in DAgger: a correction from a state it reached.
         """
         if verb not in VERBS:
             raise ValueError(f'no demonstration for verb {verb!r}; verbs are {", ".join(VERBS)}')
         sim = self.sim
         sim.reset(noun, location, seed)
-        rng = np.random.default_rng([seed, VERBS.index(verb), obj.NAMES.index(noun), location])
+        rng = _variability(seed, verb, noun, location)
         fixation = self.fixate(noun)
         side = acting_side(obj.LOCATIONS[location][1])
+        home = sim.joint_positions()
         plan = self._solve(side, self.keyframes(verb, noun, side, rng))
         tremor = _tremor(rng, len(MOTOR_JOINTS))
         pos, _ = sim.object_pose(noun)
@@ -166,7 +174,14 @@ class Demonstrator:
         if on_start:
             on_start()
         for t in range(STEPS):
-            targets = _interpolate(plan, t) + tremor[t] * _ARM_MASK[side]
+            if lead is not None and t < hand_over:
+                targets = np.asarray(lead(t, sim.joint_positions()), dtype=float)
+            else:
+                if lead is not None and t == hand_over:   # the teacher takes over from where the lead left it
+                    again = _variability(seed, verb, noun, location)   # the same timing and amplitude
+                    rest = [f for f in self.keyframes(verb, noun, side, again) if f.tick > t]
+                    plan = self._solve(side, rest, start=t, base=home)
+                targets = _interpolate(plan, t) + tremor[t] * _ARM_MASK[side]
             head = sim.targets[_HEAD]
             sim.set_target_vector(targets)
             sim.set_targets({m: v for m, v in zip(_HEAD_NAMES, head)})  # the tracker owns the head
@@ -263,14 +278,16 @@ class Demonstrator:
             frames.append(k(92, (at[0], at[1], at[2] - 0.012), closed))
         return frames
 
-    def _solve(self, side: str, frames: list[Keyframe]) -> list[tuple[float, np.ndarray]]:
-        """Keyframes -> (tick, 41 motor targets), starting from the current posture."""
+    def _solve(self, side: str, frames: list[Keyframe], start: float = 0.0,
+               base: np.ndarray | None = None) -> list[tuple[float, np.ndarray]]:
+        """Keyframes -> (tick, 41 motor targets), from the current posture at tick ``start``. ``base``: the posture
+        the joints that no keyframe sets go back to by the first keyframe (else they keep the current one)."""
         sim = self.sim
         current = sim.joint_positions()
-        plan = [(0.0, current.copy())]
+        plan = [(float(start), current.copy())]
         seed = None
-        for f in frames:
-            q = plan[-1][1].copy()
+        for i, f in enumerate(frames):
+            q = (plan[-1][1] if i or base is None else base).copy()
             if f.position is not None:
                 ik = sim.arm_ik(side, f.position, palm=f.palm, fingers=f.fingers, torso=f.torso, start=seed)
                 seed = ik
@@ -280,6 +297,11 @@ class Demonstrator:
                 q[INDEX[f'{side}_{name}']] = value
             plan.append((f.tick, q))
         return plan
+
+
+def _variability(seed: int, verb: str, noun: str, location: int) -> np.random.Generator:
+    """The random stream of one demonstration's timing, amplitude and tremor."""
+    return np.random.default_rng([seed, VERBS.index(verb), obj.NAMES.index(noun), location])
 
 
 def _interpolate(plan: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:

@@ -3,7 +3,10 @@
 One rosbag2 (MCAP) bag per demonstration under OUT/bags, and OUT/manifest.jsonl
 (verb, noun, location, index = verb*54 + noun*6 + location, repeat, seed, achieved).
 All 486 by default (K of each with --repeats K); an interrupted run resumes without
-redoing finished bags.
+redoing finished bags. With --dagger CHECKPOINT, DAgger's corrections instead: the
+network acts, the teacher takes over at the --hand-over ticks and finishes the verb
+from where the network left the arm (`cp -r data/demos data/dagger && mtrnn-lang record
+--out data/dagger --dagger runs/set1/best.pt`, then train on data/dagger).
 """
 from __future__ import annotations
 
@@ -23,6 +26,13 @@ def add_arguments(parser):
                         help='K demonstrations of each verb, noun and location, each with its own teacher seed '
                              '(timing, amplitude, tremor, object placement); the first is the one a single '
                              'recording makes, so a folder recorded before grows by the rest (default: 1)')
+    parser.add_argument('--dagger', type=Path, metavar='CHECKPOINT',
+                        help="DAgger: the network of CHECKPOINT (e.g. runs/set1/best.pt) performs each combination it "
+                             'was trained on, at every location, and the teacher takes over at each --hand-over tick '
+                             'and corrects from the posture the network reached; bags ..._hT. Record into a copy of '
+                             'the recording the network was trained on, and train on that')
+    parser.add_argument('--hand-over', type=int, nargs='+', default=[30, 60], metavar='T',
+                        help='with --dagger: the ticks (1-99) at which the teacher takes over (default: 30 60)')
     parser.add_argument('--dictionary', default='9x9', help='dictionary whose words are demonstrated (9x9)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
     parser.add_argument('--no-grasp-assist', action='store_true',
@@ -53,6 +63,7 @@ def run(args) -> int:
     from ..demos.recording import (
         _init_worker,
         _record_in_worker,
+        dagger_jobs,
         finished,
         jobs,
         write_manifest,
@@ -72,7 +83,14 @@ def run(args) -> int:
         print(f'error: the simulator cannot demonstrate {missing} (no skill or object for them)', file=sys.stderr)
         return 2
     try:
-        todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed, args.repeats)
+        if args.dagger is not None:
+            if args.repeats != 1:
+                raise ValueError('dagger records each trained combination once per hand-over tick; leave out --repeats')
+            if not args.dagger.is_file():
+                raise ValueError(f'dagger: {args.dagger}: no checkpoint here (a run\'s best.pt or checkpoint.pt)')
+            todo_all = dagger_jobs(d, args.dagger, args.hand_over, args.verbs, args.nouns, args.locations, args.seed)
+        else:
+            todo_all = jobs(d, args.verbs, args.nouns, args.locations, args.seed, args.repeats)
     except ValueError as exc:
         print(f'error: --{exc}', file=sys.stderr)
         return 2

@@ -20,7 +20,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from icub_sim_bridge.names import N_LOCATIONS, Key, Node, Topic, sequence_index
+from icub_sim_bridge.names import N_LOCATIONS, STEPS, Key, Node, Topic, sequence_index
 
 from ..language.dictionary import Dictionary
 from .bags import PARTIAL, BagWriter, bag_metadata, message
@@ -38,11 +38,14 @@ class Job:
     seed: int
     index: int   # names.sequence_index: verb * 54 + noun * 6 + location
     repeat: int = 0   # the how-manieth demonstration of this verb, noun and location (record --repeats)
+    lead: str = ''    # DAgger (record --dagger): the checkpoint that acts before the teacher takes over ...
+    hand_over: int = 0   # ... at this tick
 
     @property
     def name(self) -> str:
         base = f'{self.index:03d}_{self.verb.replace(" ", "_")}_{self.noun}_{self.location}'
-        return base if self.repeat == 0 else f'{base}_r{self.repeat}'
+        base = base if self.repeat == 0 else f'{base}_r{self.repeat}'
+        return f'{base}_h{self.hand_over}' if self.lead else base
 
 
 REPEAT_SEED = 1_000_000   # repeat k's teacher seed is the first one's + k * this: every seed stays distinct
@@ -66,6 +69,25 @@ def jobs(dictionary: Dictionary, verbs=None, nouns=None, locations=None, seed: i
                 index = sequence_index(v, n, loc)
                 out += [Job(verb, noun, loc, seed * 1000 + index + k * REPEAT_SEED, index, k) for k in range(repeats)]
     return out
+
+
+def dagger_jobs(dictionary: Dictionary, checkpoint: Path, hand_overs=(30, 60), verbs=None, nouns=None,
+                locations=None, seed: int = 0) -> list[Job]:
+    """DAgger's demonstrations for a trained network (``checkpoint``): every combination it was trained on (none
+    of the held-out or validation ones its checkpoint records) at every location, the network acting until each
+    tick of ``hand_overs`` and the teacher correcting from there; the scene of the plain demonstration."""
+    import torch
+    split = (torch.load(checkpoint, map_location='cpu', weights_only=True).get('meta') or {}).get('split')
+    if not split:
+        raise ValueError(f'dagger: {checkpoint} records no held-out and validation combinations; a correction '
+                         'of one of them would leak it into training. Use a checkpoint of `mtrnn-lang train`')
+    kept_out = {tuple(p) for p in split['held_out'] + split['validation']}
+    bad = [t for t in hand_overs if not 0 < t < STEPS]
+    if bad:
+        raise ValueError(f'hand-over ticks must lie within 1..{STEPS - 1}, not {bad}')
+    return [Job(j.verb, j.noun, j.location, j.seed, j.index, 0, str(checkpoint), int(t))
+            for j in jobs(dictionary, verbs, nouns, locations, seed) if (j.verb, j.noun) not in kept_out
+            for t in hand_overs]
 
 
 def finished(out: Path) -> dict[str, dict]:
@@ -93,10 +115,11 @@ def write_manifest(out: Path) -> list[dict]:
         rows.append({'bag': f'bags/{name}', 'verb': meta['verb'], 'noun': meta['noun'],
                      'location': int(meta['location']), 'index': int(meta['index']),
                      'repeat': int(meta.get('repeat', 0)), 'seed': int(meta['seed']),
+                     'lead': meta.get('lead', ''), 'hand_over': int(meta.get('hand_over', 0)),
                      'achieved': meta['achieved'] == 'true', 'effect': meta.get('effect', ''),
                      'held': meta.get('held') == 'true', 'criteria_met': json.loads(meta.get('criteria_met', '[]')),
                      'grasp_assist': meta.get('grasp_assist', 'true') == 'true'})
-    rows.sort(key=lambda r: (r['index'], r['repeat']))
+    rows.sort(key=lambda r: (r['index'], r['repeat'], r['hand_over']))
     fd, tmp = tempfile.mkstemp(dir=out, suffix='.tmp')
     with os.fdopen(fd, 'w') as f:
         for row in rows:
@@ -133,6 +156,26 @@ class Recorder:
         self.dictionary = dictionary
         self.sim = ICubSim(SimConfig(grasp_assist=grasp_assist))
         self.teacher = Demonstrator(self.sim)
+        self._leads: dict[str, object] = {}   # checkpoint -> its MTRNNController (DAgger jobs)
+
+    def _lead(self, job: Job):
+        """The demonstrator's ``lead`` for a DAgger job: the checkpoint's network acting as the controller node
+        does (its 35 torso and arm targets; the tracker keeps the head), started on the first tick's posture."""
+        import numpy as np
+
+        from icub_sim_bridge.joints import HEAD
+
+        from ..control.controller import MTRNNController
+        if job.lead not in self._leads:
+            self._leads[job.lead] = MTRNNController(job.lead)
+        controller = self._leads[job.lead]
+        first = [self.dictionary.verbs[job.verb], self.dictionary.nouns[job.noun]]
+
+        def lead(t, measured):
+            if t == 0:
+                controller.start(np.concatenate([first, measured]))
+            return np.concatenate([self.sim.targets[:len(HEAD)], controller.step(measured)])   # the tracker's head
+        return lead
 
     def record(self, job: Job, out: Path) -> dict:
         """Perform ``job`` and write its bag to ``out/bags/<name>``; returns its manifest row."""
@@ -188,10 +231,12 @@ class Recorder:
 
         try:
             demo = teacher.demonstrate(job.verb, job.noun, job.location, job.seed, on_tick=on_tick,
-                                       on_start=on_start)
+                                       on_start=on_start, lead=self._lead(job) if job.lead else None,
+                                       hand_over=job.hand_over)
             met = [verb for verb, held in criteria(demo.trace).items() if held]
             meta = {'verb': job.verb, 'noun': job.noun, 'location': job.location, 'index': job.index,
                     'repeat': job.repeat, 'seed': job.seed, 'achieved': 'true' if demo.achieved else 'false',
+                    'lead': job.lead, 'hand_over': job.hand_over,
                     'effect': demo.effect,
                     'side': demo.side, 'dictionary': self.dictionary.name, 'steps': len(demo.joints),
                     'held': 'true' if demo.trace.ever_held else 'false', 'criteria_met': json.dumps(met),
