@@ -40,6 +40,12 @@ def add_arguments(parser):
                              'the assist adds; the default records with it')
 
 
+def lead_controller(checkpoint: str):
+    """The network that acts before the teacher takes over in a DAgger job (`record --dagger`)."""
+    from ..control.controller import MTRNNController
+    return MTRNNController(checkpoint)
+
+
 def print_teacher_table(rows) -> None:
     """Per verb: achieved, held at some tick, and which verbs' criteria its demonstrations met (confusion)."""
     from icub_sim_bridge.effects import VERBS
@@ -110,7 +116,7 @@ def run(args) -> int:
     failed = 0
     with tqdm(total=len(todo), unit='demo', dynamic_ncols=True) as bar:
         if args.workers <= 1:
-            _init_worker(args.dictionary, args.dictionary_file, not args.no_grasp_assist)
+            _init_worker(args.dictionary, args.dictionary_file, not args.no_grasp_assist, lead_controller)
             results = (_record_in_worker((j, str(args.out))) for j in todo)
             for row in results:
                 failed += not row['achieved']
@@ -119,7 +125,7 @@ def run(args) -> int:
         else:
             with ProcessPoolExecutor(args.workers, initializer=_init_worker,
                                      initargs=(args.dictionary, args.dictionary_file,
-                                               not args.no_grasp_assist)) as pool:
+                                               not args.no_grasp_assist, lead_controller)) as pool:
                 futures = [pool.submit(_record_in_worker, (j, str(args.out))) for j in todo]
                 for fut in as_completed(futures):
                     row = fut.result()

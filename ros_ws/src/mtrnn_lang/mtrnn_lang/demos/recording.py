@@ -150,13 +150,16 @@ def teacher_summary(rows: list[dict]) -> dict:
 class Recorder:
     """Records jobs with one simulator (one per worker process)."""
 
-    def __init__(self, dictionary: Dictionary, grasp_assist: bool = True):
+    def __init__(self, dictionary: Dictionary, grasp_assist: bool = True, controller=None):
+        """``controller(checkpoint)``: the network that leads DAgger jobs, with ``start`` and ``step`` as
+        control.MTRNNController (which `record` passes; the demos layer does not import the control one)."""
         from icub_sim_bridge.demonstrator import Demonstrator
         from icub_sim_bridge.simulator import ICubSim, SimConfig
         self.dictionary = dictionary
         self.sim = ICubSim(SimConfig(grasp_assist=grasp_assist))
         self.teacher = Demonstrator(self.sim)
-        self._leads: dict[str, object] = {}   # checkpoint -> its MTRNNController (DAgger jobs)
+        self._controller = controller
+        self._leads: dict[str, object] = {}   # checkpoint -> its controller (DAgger jobs)
 
     def _lead(self, job: Job):
         """The demonstrator's ``lead`` for a DAgger job: the checkpoint's network acting as the controller node
@@ -165,9 +168,10 @@ class Recorder:
 
         from icub_sim_bridge.joints import HEAD
 
-        from ..control.controller import MTRNNController
+        if self._controller is None:
+            raise ValueError(f'{job.name}: a DAgger job needs the recorder made with a controller')
         if job.lead not in self._leads:
-            self._leads[job.lead] = MTRNNController(job.lead)
+            self._leads[job.lead] = self._controller(job.lead)
         controller = self._leads[job.lead]
         first = [self.dictionary.verbs[job.verb], self.dictionary.nouns[job.noun]]
 
@@ -260,10 +264,11 @@ def point(p):
 _WORKER: Recorder | None = None
 
 
-def _init_worker(dictionary_name: str, dictionary_file: str | None, grasp_assist: bool = True) -> None:
+def _init_worker(dictionary_name: str, dictionary_file: str | None, grasp_assist: bool = True,
+                 controller=None) -> None:
     global _WORKER
     from ..language import dictionary
-    _WORKER = Recorder(dictionary.load(dictionary_name, dictionary_file), grasp_assist)
+    _WORKER = Recorder(dictionary.load(dictionary_name, dictionary_file), grasp_assist, controller)
 
 
 def _record_in_worker(args) -> dict:
