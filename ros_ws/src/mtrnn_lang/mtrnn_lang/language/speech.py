@@ -62,7 +62,8 @@ POSTERIOR_SCALE = 100.0
 # and 56 for the recogniser before the rivals' test.
 MIN_POSTERIOR = 0.88
 # Every senone scored in every frame (pocketsphinx's compallsen), so that the searches' scores compare: on
-# the tuning voices 13 wrong commands with it, 21 without. Each search takes about 4x longer.
+# the tuning voices 127 exact and 13 wrong with it (CONF_CENTRE -7), 128 and 21 without (at its -3.5). Each
+# search takes about 4x longer.
 ALL_SENONES = True
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
 SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
