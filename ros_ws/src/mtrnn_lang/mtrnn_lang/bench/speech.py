@@ -19,9 +19,9 @@ NON_COMMANDS = (
     'what is your name', 'the quick brown fox jumps over the lazy dog', 'thank you very much')
 
 
-# Voices for `speech.command_accuracy`: espeak-ng's English accents, each with voice variants (espeak-ng
-# -v ACCENT+VARIANT), at rates RATES, clean and in noise. The recogniser's settings were chosen on 'tuning'
-# only; the figures are on 'unseen', voices that no choice looked at.
+# Voices for `speech.voices_exact` and `speech.wrong_commands`: espeak-ng's English accents, each with voice
+# variants (espeak-ng -v ACCENT+VARIANT), at rates RATES, clean and in noise. The recogniser's settings were
+# chosen on 'tuning' only; the figures are on 'unseen', voices that no choice looked at.
 VOICE_GROUPS = {
     'tuning': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'), ('', 'm1', 'm3', 'f1', 'f3', 'klatt')),
     'unseen': (('en-gb', 'en-gb-x-gbclan', 'en-gb-x-gbcwmd', 'en-us-nyc'), ('m2', 'm5', 'm7', 'f2', 'f4', 'klatt3')),
@@ -50,12 +50,10 @@ def spoken_commands(group: str, seed: int = 0):
 def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:
     """16 kHz speech with ``pad_s`` of room before and after, in pink noise ``snr_db`` below the speech's
     level (its frames within 30 dB of the loudest, as the recogniser measures it); None: no noise."""
-    from ..language.speech import RATE, frame_rms, pink_noise
+    from ..language.speech import RATE, active_level, pink_noise
     x = np.concatenate([np.zeros(int(pad_s * RATE)), samples.astype(np.float64), np.zeros(int(pad_s * RATE))])
     if snr_db is not None:
-        rms = frame_rms(samples)
-        level = np.sqrt((rms[rms >= rms.max() * 10 ** (-30 / 20)] ** 2).mean())
-        x += pink_noise(len(x), np.random.default_rng(seed)) * level * 10 ** (-snr_db / 20)
+        x += pink_noise(len(x), np.random.default_rng(seed)) * active_level(samples) * 10 ** (-snr_db / 20)
     return np.clip(np.round(x), -32768, 32767).astype(np.int16)
 
 
@@ -70,17 +68,21 @@ def heard_commands(recognizer, parser, commands, progress: bool = False) -> list
     for i, c in enumerate(tqdm(list(commands), unit='utterance', disable=not progress, dynamic_ncols=True)):
         audio = in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=i)
         result = recognizer.recognise(audio)
-        parsed = parser.parse(result.text) if result.text else None
-        if parsed is None or not parsed.accepted:
-            outcome = 'rejected'
-        else:
-            outcome = 'exact' if (parsed.verb_word, parsed.noun_word) == (c['verb'], c['noun']) else 'wrong'
-        results.append({**c, 'outcome': outcome, 'heard': result.reason})
+        results.append({**c, 'outcome': outcome(parser, result, c['verb'], c['noun']), 'heard': result.reason})
     return results
 
 
+def outcome(parser, result, verb: str, noun: str) -> str:
+    """'exact' (the parser gets ``verb`` and ``noun`` from what was heard), 'wrong' (accepted with another verb
+    or noun) or 'rejected'."""
+    parsed = parser.parse(result.text) if result.text else None
+    if parsed is None or not parsed.accepted:
+        return 'rejected'
+    return 'exact' if (parsed.verb_word, parsed.noun_word) == (verb, noun) else 'wrong'
+
+
 def tally(results: list[dict]) -> dict:
-    """{'all': {'exact', 'wrong', 'rejected', 'total'}, 'snr clean'/'snr 20 dB'/...: the same}."""
+    """{'all': {'exact', 'wrong', 'rejected', 'total'}, and the same for 'clean', '20 dB', '10 dB'}."""
     def count(rs):
         return {**{k: sum(r['outcome'] == k for r in rs) for k in ('exact', 'wrong', 'rejected')}, 'total': len(rs)}
     out = {'all': count(results)}
@@ -102,11 +104,11 @@ def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray
 
 def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
     """Non-speech 16 kHz clips: silence, noises, tones, babble and reversed speech."""
-    from ..language.speech import RATE, pink_noise, to_model_audio
+    from ..language.speech import RATE, pinken, to_model_audio
     rng = np.random.default_rng(seed)
     t = np.arange(int(seconds * RATE)) / RATE
     white = rng.normal(0, 1, len(t))
-    pink = pink_noise(len(t), np.random.default_rng(seed))       # from the same white noise as above
+    pink = pinken(white)
     brown = np.cumsum(white)
     babble = np.zeros(len(t))
     for sentence in NON_COMMANDS[:3]:   # three talkers at once
@@ -137,8 +139,7 @@ def speech_figures() -> list[Figure]:
     for (voice, speed), verb, noun in itertools.product(VOICES, d.verbs, d.nouns):
         text = f'{verb} the {noun}'
         result = recognizer.recognise(to_model_audio(*speak(text, voice, speed)))
-        parsed = parser.parse(result.text) if result.text else None
-        ok = bool(parsed and parsed.accepted and (parsed.verb_word, parsed.noun_word) == (verb, noun))
+        ok = outcome(parser, result, verb, noun) == 'exact'
         right += ok
         total += 1
         if not ok:

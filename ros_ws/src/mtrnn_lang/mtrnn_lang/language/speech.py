@@ -157,9 +157,20 @@ def frame_rms(x: np.ndarray) -> np.ndarray:
 
 def pink_noise(count: int, rng: np.random.Generator) -> np.ndarray:
     """Pink (1/f power) noise of unit RMS."""
-    white = rng.normal(0, 1, count)
-    pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(count // 2 + 1) + 1), count)
+    return pinken(rng.normal(0, 1, count))
+
+
+def pinken(white: np.ndarray) -> np.ndarray:
+    """White noise filtered to pink (1/f power), of unit RMS."""
+    pink = np.fft.irfft(np.fft.rfft(white) / np.sqrt(np.arange(len(white) // 2 + 1) + 1), len(white))
     return pink / max(float(pink.std()), 1e-12)
+
+
+def active_level(x: np.ndarray) -> float:
+    """The RMS of the loud part of ``x``: its 10 ms frames within 30 dB of the loudest (0 for silence)."""
+    rms = frame_rms(x)
+    active = rms[rms >= rms.max() * 10 ** (-30 / 20)]
+    return math.sqrt(float((active ** 2).mean())) if len(active) else 0.0
 
 
 def normalise(x: np.ndarray) -> np.ndarray:
@@ -168,9 +179,7 @@ def normalise(x: np.ndarray) -> np.ndarray:
     The acoustic model's scores depend on level; a quiet or loud recording is
     brought to the level its training speech had.
     """
-    rms = frame_rms(x)
-    active = rms[rms >= rms.max() * 10 ** (-30 / 20)]
-    level = math.sqrt(float((active ** 2).mean())) if len(active) else 0.0
+    level = active_level(x)
     if level <= 0:
         return x
     y = x.astype(np.float64) * (ACTIVE_RMS / level)
@@ -337,7 +346,7 @@ class Recognizer:
                 quiet[start:end + 1] = True
         unexplained = float((speech & quiet).sum()) / speech_frames
         ratio = (score - phone_score) / speech_frames
-        confidence = 1.0 / (1.0 + math.exp(-(ratio - CONF_CENTRE) / CONF_SCALE))
+        confidence = _logistic((ratio - CONF_CENTRE) / CONF_SCALE)
         facts = dict(heard=text, speech_s=speech_s, margin=ratio, unexplained=unexplained)
         if unexplained > MAX_UNEXPLAINED:
             return Recognition(None, confidence, f'not a command: heard {text!r} but {unexplained:.0%} of the '
@@ -345,9 +354,8 @@ class Recognizer:
         if confidence < self.threshold:
             return Recognition(None, confidence, f'low confidence {confidence:.2f} < {self.threshold:.2f} '
                                                  f'for {text!r}', **facts)
-        text, (p_verb, p_noun), rivals = self._which_command(x, text, score)
+        text, (verb, noun), (p_verb, p_noun), rivals = self._which_command(x, text, score)
         facts.update(heard=text, verb_posterior=p_verb, noun_posterior=p_noun, rivals=rivals)
-        verb, noun = self._words(text)
         unsure = [f'{word!r} or {rival!r}' for word, rival, p in ((verb, rivals[0], p_verb), (noun, rivals[1], p_noun))
                   if p < self.min_posterior]
         if unsure:
@@ -361,15 +369,14 @@ class Recognizer:
         return parsed.verb_word, parsed.noun_word
 
     def _which_command(self, x: np.ndarray, text: str, score: float
-                       ) -> tuple[str, tuple[float, float], tuple[str, str]]:
+                       ) -> tuple[str, tuple[str, str], tuple[float, float], tuple[str, str]]:
         """The best command among the grammar's (``text``, ``score``) and its rivals' (the best without its
-        verb, the best without its noun); the verb's and the noun's posteriors; the closest rivals."""
-        scores = {text: score}
+        verb, the best without its noun); its verb and noun, their posteriors, and their closest rivals."""
+        scores, words = {text: score}, {text: self._words(text)}
         searched = set()
         while True:
             best = max(scores, key=scores.get)
-            verb, noun = self._words(best)
-            todo = [key for key in (('verb', verb), ('noun', noun)) if key not in searched]
+            todo = [key for key in zip(('verb', 'noun'), words[best]) if key not in searched]
             if not todo:
                 break
             for key in todo:                 # the rivals of the best so far (again where a rival beat it)
@@ -377,15 +384,14 @@ class Recognizer:
                 rival, rival_score, _ = self._decode(self._without[key], x)
                 if rival:
                     scores[rival] = max(rival_score, scores.get(rival, -math.inf))
-        words = {t: self._words(t) for t in scores}
+                    words.setdefault(rival, self._words(rival))
         posteriors, rivals = [], []
         for part in (0, 1):
             others = [t for t in scores if words[t][part] != words[best][part]]
             rival = max(others, key=scores.get) if others else None
-            margin = scores[best] - scores[rival] if rival else math.inf
-            posteriors.append(1.0 / (1.0 + math.exp(-min(margin, 50 * POSTERIOR_SCALE) / POSTERIOR_SCALE)))
+            posteriors.append(_logistic((scores[best] - scores[rival]) / POSTERIOR_SCALE) if rival else _logistic(50))
             rivals.append(words[rival][part] if rival else '')
-        return best, (posteriors[0], posteriors[1]), (rivals[0], rivals[1])
+        return best, words[best], (posteriors[0], posteriors[1]), (rivals[0], rivals[1])
 
     def _decode(self, search: str, x: np.ndarray) -> tuple[str, float, list[tuple[str, int, int]]]:
         d = self.decoder
@@ -401,6 +407,11 @@ class Recognizer:
         # probability in pocketsphinx's log domain; take the log again.
         score = self._logmath.log(hyp.score) if hyp.score > 0 else -1e12
         return hyp.hypstr, float(score), [(s.word, s.start_frame, s.end_frame) for s in d.seg()]
+
+
+def _logistic(z: float) -> float:
+    """1 / (1 + e^-z), for z clamped to +-50 (a confidence or a posterior)."""
+    return 1.0 / (1.0 + math.exp(-min(max(z, -50.0), 50.0)))
 
 
 # ---------------------------------------------------------------------------- microphone

@@ -46,10 +46,8 @@ class DriftedInputs:
     """
 
     def __init__(self, codec, steps: np.ndarray, targets: torch.Tensor, sigma: float, rates, seed: int = 0):
-        names = list(codec.soms)
-        start = sum(codec.soms[m].units for m in names[:names.index('motor')])
         som = codec.soms['motor']
-        self.units = slice(start, start + som.units)
+        self.units = codec.groups['motor']
         rate = rates[self.units] if torch.is_tensor(rates) else torch.full((som.units,), float(rates))
         if float(rate.min()) <= 0:
             raise ValueError('input_noise needs a feedback rate > 0 in training (it enters the input as r y*)')
@@ -59,18 +57,17 @@ class DriftedInputs:
         self.scale = scale.to(device)
         self.sigma, self.seed, self.temperature = float(sigma), int(seed), float(som.temperature)
         self.weights = torch.from_numpy(som.weights).float().to(device)
+        self.weights_sq = (self.weights ** 2).sum(-1)
         self.motor = torch.from_numpy(np.asarray(steps[..., MOTOR], dtype=np.float32)).to(device)
         self.clean = self._code(self.motor)
         self.targets = targets
-        self.buffer = targets.clone(memory_format=torch.preserve_format)
-        if self.buffer.stride() != targets.stride():      # clone keeps dense strides; make sure
-            self.buffer = torch.empty_strided(targets.shape, targets.stride(), dtype=targets.dtype,
-                                              device=device).copy_(targets)
+        self.buffer = torch.empty_strided(targets.shape, targets.stride(), dtype=targets.dtype,
+                                          device=device).copy_(targets)   # stored as the targets are
 
     def _code(self, x: torch.Tensor) -> torch.Tensor:
         """The motor SOM's code of ``x``: ``SOM.encode`` in float32 torch (35x faster than its float64 numpy
         over a training set); differences of two such codes are what enters the input."""
-        d2 = (x * x).sum(-1, keepdim=True) - 2 * x @ self.weights.T + (self.weights ** 2).sum(-1)
+        d2 = (x * x).sum(-1, keepdim=True) - 2 * x @ self.weights.T + self.weights_sq
         return torch.softmax(-d2.clamp_min(0) / self.temperature, dim=-1)
 
     def __call__(self, epoch: int) -> torch.Tensor:
