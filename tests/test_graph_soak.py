@@ -212,7 +212,7 @@ def _lift(ros_env, ros_node, tmp_path, rtf, record=None):
     """The shipped network lifting the ball at location 4 at real-time factor ``rtf``: (verdict, targets)."""
     nodes = NODES + (('recorder',) if record else ())
     params = default_graph(tmp_path / f'graph_{rtf}.yaml', NODES, icub_sim_bridge={
-        'real_time_factor': rtf, 'location': 4})
+        'real_time_factor': rtf, 'location': 4, 'lockstep_timeout': 10.0})   # lockstep, however busy CI is
     if record:   # the recorder is not in the default graph
         params.write_text(params.read_text() + f"recorder:\n  ros__parameters: {{out: '{record}', name: lift}}\n")
     with Graph(params, env=ros_env, log_dir=tmp_path / f'logs_{rtf}') as graph:

@@ -49,6 +49,20 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     for png in ('pca_contexts.png', 'sequence_61.png'):
         assert (out / 'figures' / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'wall time' in readme
+    assert re.search(r'\| without verb \| \d+\.\d{4} \|', readme), readme   # from the 3x3 networks' weights.npz
+
+    # What git keeps of a run (result.json, weights.npz, figures; no checkpoints) writes the same report.
+    kept = out.parent / 'kept'
+    for path in out.rglob('*'):
+        if path.is_file() and (path.name in ('result.json', 'weights.npz', 'timing.json')
+                               or path.parent.name == 'figures'):
+            (kept / path.relative_to(out)).parent.mkdir(parents=True, exist_ok=True)
+            (kept / path.relative_to(out)).write_bytes(path.read_bytes())
+    r = paper('--quick', '--data', str(demos), '--out', str(kept), '--report-only')
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert not list(kept.rglob('*.pt'))
+    tables = [x for x in (kept / 'README.md').read_text().splitlines() if x.startswith('|') or x.startswith('![')]
+    assert tables == [x for x in readme.splitlines() if x.startswith('|') or x.startswith('![')]
 
     # A rerun keeps what finished; a training whose result was lost is evaluated again from its checkpoint.
     (out / 'runs' / 'lstm_9x9_set1' / 'result.json').unlink()

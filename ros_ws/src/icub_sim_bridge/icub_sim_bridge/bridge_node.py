@@ -319,6 +319,11 @@ class BridgeNode(Node):
             self._waiting_since = now
         if now - self._waiting_since < self.lockstep_timeout:
             return True
+        if act.moving and not act.awaited:   # once per action: a controller that lags mid-action
+            self.get_logger().warning(
+                f'lockstep: no trajectory point within {self.lockstep_timeout:g} s (wall) at t = {self.sim.time:.2f}'
+                ' s; stepping on without it, so the action may differ from one at another speed (a busy machine? '
+                'raise lockstep_timeout)')
         act.awaited = True     # nothing came: no controller is acting on it, go on at full speed
         return self._stop_waiting()
 

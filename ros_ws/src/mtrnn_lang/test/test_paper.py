@@ -20,6 +20,21 @@ def test_full_plan_has_every_experiment_once():
     assert {j.setting for j in jobs if j.experiment == 'sweep'} == set(paper.PAPER_SWEEP)
 
 
+def test_cheapest_trainings_start_first_and_every_one_still_runs():
+    jobs = paper.jobs(paper.Plan.full())
+    order = paper.start_order(jobs)
+    assert sorted(j.name for j in order) == sorted(j.name for j in jobs)
+    assert [j.dataset for j in order[:8]] == ['3x3'] * 8          # 54 sequences each, before any 486-sequence one
+    assert [j.name for j in order[8:11]] == ['mtrnn_9x9_set1', 'mtrnn_9x9_set2', 'mtrnn_9x9_set3']
+    assert order[-1].experiment == 'sweep'
+
+
+def test_weight_distance_is_the_two_norm_of_the_difference():
+    a = np.zeros((3, 3), np.float32)
+    b = np.full((3, 3), 2.0, np.float32)
+    assert paper.weight_distance(a, b) == pytest.approx(6.0) and paper.weight_distance(b, b) == 0.0
+
+
 def test_quick_plan_keeps_every_table():
     jobs = paper.jobs(paper.Plan.reduced())
     assert {j.experiment for j in jobs} == {'sweep', 'generalisation', 'baseline', 'removal'}

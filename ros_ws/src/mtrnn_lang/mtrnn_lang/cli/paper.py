@@ -32,6 +32,10 @@ def add_arguments(parser):
     parser.add_argument('--epochs', type=int, help='epochs per training (default: 2000; --quick: 12)')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
                         help='trainings at once on this machine (default: one per core)')
+    parser.add_argument('--threads', type=int,
+                        help='PyTorch threads (cores) per training (default: the cores over --workers). One per '
+                             'core gives the most trainings per hour; more per training finish each one sooner, so '
+                             'that a session that must end soon still finishes some')
     parser.add_argument('--address', help='a running Ray cluster to use instead (e.g. auto or HOST:PORT)')
     parser.add_argument('--only', nargs='+', metavar='EXPERIMENT',
                         choices=['sweep', 'generalisation', 'baseline', 'removal'],
@@ -41,7 +45,7 @@ def add_arguments(parser):
 
 def run(args) -> int:
     from ..demos.dataset import load
-    from ..experiments.paper import Plan, jobs
+    from ..experiments.paper import Plan, jobs, start_order, write_json
     from ..experiments.report import write_report
     from ..language import dictionary
 
@@ -62,20 +66,27 @@ def run(args) -> int:
     timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
     start = time.perf_counter()
     results = _finished(args.out, all_jobs)
-    pending = [j for j in todo if j.name not in results]
+    pending = start_order([j for j in todo if j.name not in results])
     print(f'{len(todo)} trainings, {len(todo) - len(pending)} already finished; '
           f'{len(datasets["9x9"])} + {len(datasets["3x3"])} sequences (9x9 + 3x3) from {args.data}')
+    sitting = {'started': time.strftime('%Y-%m-%d %H:%M:%S'), 'seconds': 0.0, 'trained': 0, 'quick': args.quick}
+    timing['runs'].append(sitting)
+
+    def save(finished: int = 0) -> Path:
+        """timing.json and the report, rewritten as each training finishes: a sitting cut off loses neither."""
+        sitting['seconds'] = time.perf_counter() - start
+        sitting['trained'] += finished
+        write_json(timing_path, timing)
+        return write_report(args.out, plan, all_jobs, results, {
+            'total': sum(r['seconds'] for r in timing['runs']), 'this_run': sitting['seconds'],
+            'runs': timing['runs']})
     if pending and not args.report_only:
-        failed = _run_with_ray(pending, datasets, args, plan, results)
+        failed = _run_with_ray(pending, datasets, args, plan, results, lambda: save(1))
         if failed:
             print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
-    this_run = time.perf_counter() - start
-    timing['runs'].append({'started': time.strftime('%Y-%m-%d %H:%M:%S'), 'seconds': this_run,
-                           'trained': len(pending) if not args.report_only else 0, 'quick': args.quick})
+    path = save()
     total = sum(r['seconds'] for r in timing['runs'])
-    timing_path.write_text(json.dumps(timing, indent=1))
-    path = write_report(args.out, plan, all_jobs, results, datasets, {'total': total, 'this_run': this_run})
-    print(f'report: {path} (this run {this_run / 60:.1f} min, all runs {total / 60:.1f} min)')
+    print(f'report: {path} (this run {sitting["seconds"] / 60:.1f} min, all runs {total / 60:.1f} min)')
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
 
 
@@ -89,8 +100,9 @@ def _finished(root: Path, all_jobs) -> dict:
     return out
 
 
-def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
-    """Each training a Ray task with one CPU; results arrive as they finish. Returns the failed names."""
+def _run_with_ray(pending, datasets, args, plan, results, finished) -> list[str]:
+    """Each training a Ray task with its threads' CPUs; results arrive as they finish (``finished()`` is
+    called after each). Returns the failed names."""
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
     if not args.address:
         # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
@@ -99,17 +111,19 @@ def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
     from tqdm import tqdm
 
     from ..experiments.paper import run_job
+    threads = args.threads or max(1, (os.cpu_count() or 1) // max(1, args.workers))
     if args.address:
         ray.init(address=args.address, log_to_driver=False)
     else:   # a private local cluster on loopback only, no dashboard
-        ray.init(num_cpus=max(1, args.workers), include_dashboard=False, log_to_driver=False,
+        ray.init(num_cpus=max(1, args.workers) * threads, include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
-        print(f'Ray on this machine: {args.workers} workers at {ray.get_runtime_context().gcs_address}')
+        print(f'Ray on this machine: {args.workers} workers at {ray.get_runtime_context().gcs_address}, '
+              f'{threads} thread{"s" if threads > 1 else ""} each')
     failed = []
     try:
         data_ref = ray.put(datasets)
-        task = ray.remote(num_cpus=1, max_retries=0)(run_job)
-        refs = {task.remote(j, data_ref, str(args.out.resolve()), plan): j for j in pending}
+        task = ray.remote(num_cpus=threads, max_retries=0)(run_job)
+        refs = {task.remote(j, data_ref, str(args.out.resolve()), plan, threads): j for j in pending}
         bar = tqdm(total=len(refs), unit='training', dynamic_ncols=True)
         while refs:
             done, _ = ray.wait(list(refs), num_returns=1)
@@ -117,6 +131,7 @@ def _run_with_ray(pending, datasets, args, plan, results) -> list[str]:
             try:
                 results[job.name] = ray.get(done[0])
                 bar.set_postfix_str(job.name)
+                finished()
             except Exception as exc:  # noqa: BLE001 - one failed training must not lose the others
                 failed.append(job.name)
                 tqdm.write(f'{job.name} failed: {str(exc).splitlines()[-1] if str(exc) else exc!r}')

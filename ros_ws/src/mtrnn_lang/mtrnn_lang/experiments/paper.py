@@ -65,6 +65,9 @@ REMOVALS = ('verb', 'noun', 'location')
 BASELINES = ('lstm', 'gru', 'ctrnn')
 TESTS = {'3x3': ('set1', 'set2'), '9x9': ('set1', 'set2', 'set3')}
 RESULT = 'result.json'
+WEIGHTS = 'weights.npz'                  # a 3x3 test-1 network's masked W, for the weight distances
+FIGURES = 'figures'                      # DIR/figures: the report's pictures, made as their networks finish
+PCA_FIGURE = 'pca_contexts.png'
 
 
 @dataclass(frozen=True)
@@ -144,6 +147,30 @@ def jobs(plan: Plan) -> list[Job]:
     return out
 
 
+#: The order trainings start in: cheapest first (the 3x3 set's 54 sequences before the 9x9 set's 486), then
+#: the experiments whose tables say most, so that a session that ends mid-run leaves the most tables whole.
+START_ORDER = ('generalisation', 'baseline', 'removal', 'sweep')
+
+
+def start_order(pending: list[Job]) -> list[Job]:
+    return sorted(pending, key=lambda j: (j.dataset != '3x3', START_ORDER.index(j.experiment)))
+
+
+def machine() -> dict:
+    """Where a training ran: the CPU's model name, its cores and PyTorch's threads (the report's wall times)."""
+    import platform
+
+    import torch
+    cpu = platform.processor() or platform.machine()
+    try:
+        cpu = next(x.split(':', 1)[1].strip() for x in Path('/proc/cpuinfo').read_text().splitlines()
+                   if x.startswith('model name'))
+    except (OSError, StopIteration):
+        pass
+    gpu = torch.cuda.get_device_name() if torch.cuda.is_available() else None
+    return {'cpu': cpu, 'cores': os.cpu_count(), 'torch_threads': torch.get_num_threads(), 'gpu': gpu}
+
+
 def remove_input(ds, what: str):
     """A copy of dataset ``ds`` with the verb, the noun or the object location (head joints) set to 0."""
     from dataclasses import replace
@@ -166,18 +193,23 @@ def _rms(model, codec, part, dims=None) -> dict:
     return rms_table(model, codec, part.steps.astype(np.float64), **({} if dims is None else {'dims': dims}))
 
 
-def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
-    """Train (or resume) and evaluate one job; returns and writes DIR/runs/NAME/result.json."""
+def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int | None = None) -> dict:
+    """Train (or resume) and evaluate one job on ``threads`` PyTorch threads (default: as set); returns and
+    writes DIR/runs/NAME/result.json."""
+    import torch
+
     from som_codec.layout import MODALITIES
 
     from ..demos import holdout
     from ..learning.baselines import parameter_count
-    from ..learning.checkpoint import selected
+    from ..learning.checkpoint import load_checkpoint, selected
     from ..learning.recipe import fit, prepare, split_of
 
     out = Path(root) / 'runs' / job.name
     if (out / RESULT).exists():
         return json.loads((out / RESULT).read_text())
+    if threads:
+        torch.set_num_threads(threads)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     ds = remove_input(datasets[job.dataset], job.removal)
@@ -193,7 +225,9 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
               'loss': history[-1]['loss'] if history else float('nan'),
               'loss_per_step': (history[-1]['loss'] / (tr.steps.shape[1] - 1)) if history else float('nan'),
               'parameters': parameter_count(model), 'trained_sequences': len(tr), 'held_out_sequences': len(te),
-              'network': {'tau_slow': tau_s, 'tau_fast': tau_f, 'n_slow': n_s, 'n_fast': n_f}}
+              'network': {'tau_slow': tau_s, 'tau_fast': tau_f, 'n_slow': n_s, 'n_fast': n_f},
+              'machine': {**machine(), 'precision': (load_checkpoint(out / 'checkpoint.pt').get('meta') or {})
+                          .get('precision', '?') if (out / 'checkpoint.pt').exists() else '?'}}
     motor = MODALITIES['motor']
     for name, part in (('held_out', te), ('trained', tr)):
         if len(part):
@@ -203,9 +237,58 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan) -> dict:
         outcomes = success_rates(selected(out), sorted(pairs), ds.dictionary, locations=plan.locations,
                                  progress=False)
         result['physics'] = [o.__dict__ for o in outcomes]
+    result.update(analyse(job, model, codec, ds, Path(root), out))
     result['seconds'] = time.perf_counter() - start
     write_json(out / RESULT, result)
     return result
+
+
+def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
+    """What the report needs from a network itself, made while its checkpoint is here: the report is then
+    written from the result.json files, the weights.npz files and DIR/figures alone, which are small enough
+    for git; the checkpoints are not kept.
+
+    - a generalisation MTRNN: the trajectory figures of the paper's sequences that its set holds out;
+    - the all-combinations MTRNN of the default setting (trial 0): the PCA figure and the claims;
+    - a 3x3 test-1 network: its masked weight matrix (the weight distances).
+    """
+    extra = {}
+    figures = root / FIGURES
+    if job.experiment == 'generalisation':
+        from ..demos.holdout import held_out
+        held = set(held_out(job.holdout, ds.dictionary))
+        extra['figures'] = []
+        for index in FIGURE_SEQUENCES:
+            i = next((i for i, k in enumerate(ds.indices) if k == index), None)
+            if i is None or (ds.verbs[i], ds.nouns[i]) not in held:
+                continue
+            figures.mkdir(exist_ok=True)
+            path = figures / f'sequence_{index}.png'
+            _trajectory_figure(model, codec, ds, i, path, f'held out in {job.holdout}')
+            extra['figures'].append({'sequence': index, 'file': f'{FIGURES}/{path.name}', 'verb': ds.verbs[i],
+                                     'noun': ds.nouns[i], 'location': int(ds.locations[i])})
+    if job.experiment == 'sweep' and tuple(job.setting) == DEFAULT_SETTING and job.trial == 0:
+        from . import plots
+        cf, cs = context_trajectories(model, codec, ds)
+        figures.mkdir(exist_ok=True)
+        plots.pca_contexts(cf, cs, ds, figures / PCA_FIGURE)
+        extra['claims'] = [{**c, 'held': bool(c['held'])} for c in claims(cf, cs, ds)]
+    if job.dataset == '3x3' and job.holdout == 'set1' and hasattr(model, 'mask'):
+        masked = (model.W * model.mask).detach().numpy().astype(np.float32)
+        fd, tmp = tempfile.mkstemp(dir=out, suffix='.npz')
+        with os.fdopen(fd, 'wb') as f:
+            np.savez_compressed(f, W=masked)
+        os.replace(tmp, out / WEIGHTS)
+    return extra
+
+
+def _trajectory_figure(model, codec, ds, i, path, note) -> None:
+    from ..learning.rollout import rollout
+    from . import plots
+    steps = ds.steps[i:i + 1].astype(np.float64)
+    generated = rollout(model, codec, steps[:, 0], steps.shape[1])
+    plots.trajectories(steps, generated, [f'sequence {ds.indices[i]}: {plots.sequence_titles(ds, [i])[0]}, {note}'],
+                       path, joints=8)
 
 
 def write_json(path: Path, data) -> None:
@@ -283,6 +366,6 @@ def claims(cf: np.ndarray, cs: np.ndarray, ds) -> list[dict]:
     ]
 
 
-def weight_distance(a, b) -> float:
-    """The paper's 2-norm between two networks' weight matrices (IO<->Cs masked out)."""
-    return float(((a.W * a.mask - b.W * b.mask) ** 2).sum().sqrt().detach())
+def weight_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """The paper's 2-norm between two networks' masked weight matrices (IO<->Cs removed; ``analyse``)."""
+    return float(np.sqrt(((a.astype(np.float64) - b) ** 2).sum()))

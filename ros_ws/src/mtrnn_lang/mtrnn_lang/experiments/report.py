@@ -1,7 +1,8 @@
 """DIR/README.md of `mtrnn-lang paper`: every table beside the paper's numbers, and the figures as PNG.
 
-Input: the jobs' result.json files and checkpoints (paper.run_job) and the
-datasets. RMS values are closed-loop, in normalised units; the removal tables
+Input: the jobs' result.json and weights.npz files and DIR/figures (paper.run_job
+and paper.analyse), no checkpoints: a report from another session's results is the
+same report. RMS values are closed-loop, in normalised units; the removal tables
 use the motor output alone, as the paper does.
 """
 from __future__ import annotations
@@ -11,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..control.physics import VERBS, confusion, tally
-from . import paper, plots
+from . import paper
 from .paper import PAPER_REMOVAL, PAPER_RMS, PAPER_SWEEP, PAPER_WEIGHT_DISTANCE, Job, Plan, setting_name
 
 
@@ -38,10 +39,8 @@ def _pct(ok, n) -> str:
     return f'{ok}/{n} ({100 * ok / n:.0f}%)' if n else '–'
 
 
-def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, datasets: dict, wall: dict) -> Path:
+def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: dict) -> Path:
     """Write root/README.md and root/figures/*.png; returns the README's path."""
-    figures = root / 'figures'
-    figures.mkdir(exist_ok=True)
     by = {j.name: results.get(j.name) for j in jobs}
     md = ['# Reproduction of Zhong et al., "Sensorimotor Input as a Language Generalisation Tool"', '',
           f'Written by `mtrnn-lang paper`{" --quick" if plan.quick else ""}. '
@@ -57,7 +56,8 @@ def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, dataset
     md += _physics_tables(plan, by)
     md += _removal(plan, by)
     md += _weights(root, plan, by)
-    md += _figures(root, plan, by, datasets, figures)
+    md += _figures(root, plan, by)
+    md += _wall_time(jobs, by, wall.get('runs', []))
     path = root / 'README.md'
     path.write_text('\n'.join(md) + '\n')
     return path
@@ -159,77 +159,74 @@ def _removal(plan, by) -> list[str]:
     return md
 
 
-def _load(root, name):
-    from ..learning.checkpoint import load_network, selected
-    path = selected(root / 'runs' / name)
-    if not path.exists():
-        return None, None
-    model, codec, _ = load_network(path)
-    return model, codec
-
-
 def _weights(root, plan, by) -> list[str]:
     md = _section('Weight distances to the unmodified network (3x3, test 1)',
                   'The paper\'s 2-norm between the weight matrix trained without an input and the one trained with '
                   'everything, same initial weights.')
-    base, _ = _load(root, 'mtrnn_3x3_set1')
+
+    def weights(name):
+        path = root / 'runs' / name / paper.WEIGHTS
+        return np.load(path)['W'] if by.get(name) and path.exists() else None
+    base = weights('mtrnn_3x3_set1')
     rows = []
     for what in paper.REMOVALS:
-        other, _ = _load(root, f'no-{what}_3x3_set1')
+        other = weights(f'no-{what}_3x3_set1')
         d = paper.weight_distance(other, base) if base is not None and other is not None else None
         rows.append([f'without {what}', _f(d), f'{PAPER_WEIGHT_DISTANCE[what]:.4f}'])
     return md + _table(['network', 'ours', 'paper'], rows)
 
 
-def _figures(root, plan, by, datasets, figures) -> list[str]:
-    import matplotlib
-    matplotlib.use('Agg')
+def _wall_time(jobs, by, runs) -> list[str]:
+    """Per experiment: trainings finished, their wall time (training and evaluation) and where they ran; and
+    how the run was split into sessions (timing.json)."""
+    md = _section('Wall time', 'Each training with its evaluation, summed per experiment, and the machines and '
+                  'arithmetic they ran on (trainings run side by side, one or more cores each).')
+    sessions = [r for r in runs if r.get('trained')]
+    if sessions:
+        md += [f'The run was split into {len(sessions)} sitting{"s" if len(sessions) > 1 else ""} of '
+               '`mtrnn-lang paper` (each resumes the last; a training cut off by the end of a sitting starts again '
+               'in the next):', '']
+        md += [f'- {r["started"]}: {r["seconds"] / 60:.0f} min, {r["trained"]} trainings started' for r in sessions]
+        md += ['']
+    rows = []
+    for experiment in paper.START_ORDER:
+        mine = [j for j in jobs if j.experiment == experiment]
+        done = [by[j.name] for j in mine if by.get(j.name)]
+        where = sorted({f'{r["machine"]["cpu"]} ({r["machine"]["precision"]}, {r["machine"]["torch_threads"]} '
+                        f'thread{"s" if r["machine"]["torch_threads"] > 1 else ""})' for r in done if 'machine' in r})
+        hours = sum(r.get('seconds', 0) for r in done) / 3600
+        rows.append([experiment, f'{len(done)}/{len(mine)}', f'{hours:.1f} h' if done else '–',
+                     f'{hours / len(done) * 60:.0f} min' if done else '–', '; '.join(where) or '–'])
+    return md + _table(['experiment', 'finished', 'wall time', 'per training', 'machine'], rows)
+
+
+def _figures(root, plan, by) -> list[str]:
+    """The pictures and claims that paper.analyse made as their networks finished."""
     md = ['## Figures', '']
-    ds = datasets['9x9']
+    shown = {}
+    for ho in plan.sets:
+        for fig in (by.get(f'mtrnn_9x9_{ho}') or {}).get('figures', []):
+            shown[fig['sequence']] = (ho, fig)
     for index in paper.FIGURE_SEQUENCES:
-        where = [i for i, k in enumerate(ds.indices) if k == index]
-        owner = next((ho for ho in plan.sets if by.get(f'mtrnn_9x9_{ho}') and
-                      (ds.verbs[where[0]], ds.nouns[where[0]]) in _held(ho, ds)), None) if where else None
-        if owner is None:
+        if index not in shown:
             md += [f'- Sequence {index}: not in this data, or no finished network holds it out.', '']
             continue
-        model, codec = _load(root, f'mtrnn_9x9_{owner}')
-        path = figures / f'sequence_{index}.png'
-        i = where[0]
-        _trajectory_figure(model, codec, ds, i, path, f'held out in {owner}')
-        md += [f'Sequence {index} ({ds.verbs[i]} {ds.nouns[i]}, location {ds.locations[i]}), generated by the '
-               f'network that never saw it ({owner}):', '', f'![sequence {index}](figures/{path.name})', '']
+        ho, fig = shown[index]
+        md += [f'Sequence {index} ({fig["verb"]} {fig["noun"]}, location {fig["location"]}), generated by the '
+               f'network that never saw it ({ho}):', '', f'![sequence {index}]({fig["file"]})', '']
     name = f'sweep_{setting_name(paper.DEFAULT_SETTING)}_t0'
-    if not by.get(name):
-        name = f'sweep_{setting_name(plan.settings[-1])}_t0'
-    model, codec = _load(root, name) if by.get(name) else (None, None)
-    if model is None:
-        return md + ['- PCA and claims: the all-combinations network has not finished yet.', '']
-    cf, cs = paper.context_trajectories(model, codec, ds)
-    plots.pca_contexts(cf, cs, ds, figures / 'pca_contexts.png')
+    result = by.get(name) or {}
+    if 'claims' not in result:
+        return md + [f'- PCA and claims: the all-combinations network ({name}) has not finished yet.', '']
     md += [f'PCA of the context activities of the network trained on all combinations ({name}), mean trajectory '
            'of each group, by verb, by noun and by location (the start is marked):', '',
-           '![PCA](figures/pca_contexts.png)', '', '## The paper\'s qualitative claims', '']
-    rows = []
-    for c in paper.claims(cf, cs, ds):
-        rows.append([c['claim'], c['measure'], claim_value(c['value']), 'held' if c['held'] else 'not held'])
+           f'![PCA]({paper.FIGURES}/{paper.PCA_FIGURE})', '', '## The paper\'s qualitative claims', '']
+    rows = [[c['claim'], c['measure'], claim_value(c['value']), 'held' if c['held'] else 'not held']
+            for c in result['claims']]
     return md + _table(['claim', 'measure', 'ours', 'verdict'], rows)
-
-
-def _held(ho, ds):
-    from ..demos.holdout import held_out
-    return held_out(ho, ds.dictionary)
 
 
 def claim_value(v) -> str:
     if isinstance(v, dict) and all(isinstance(x, dict) for x in v.values()):
         return '; '.join(f'{layer}: ' + ', '.join(f'{g} {x:.2f}' for g, x in d.items()) for layer, d in v.items())
     return ', '.join(f'{k} {x:.2f}' if isinstance(x, float) else f'{k} {x}' for k, x in v.items())
-
-
-def _trajectory_figure(model, codec, ds, i, path, note) -> None:
-    from ..learning.rollout import rollout
-    steps = ds.steps[i:i + 1].astype(np.float64)
-    generated = rollout(model, codec, steps[:, 0], steps.shape[1])
-    plots.trajectories(steps, generated, [f'sequence {ds.indices[i]}: {plots.sequence_titles(ds, [i])[0]}, {note}'],
-                       path, joints=8)
