@@ -49,18 +49,18 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     for png in ('pca_contexts.png', 'sequence_61.png'):
         assert (out / 'figures' / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'wall time' in readme
-    assert re.search(r'\| without verb \| \d+\.\d{4} \|', readme), readme   # from the 3x3 networks' weights.npz
+    assert re.search(r'\| without verb \| \d+\.\d{4} \|', readme), readme   # weight_distances.json
 
-    # What git keeps of a run (result.json, weights.npz, figures; no checkpoints) writes the same report.
+    # What git keeps of a run (.gitignore: no runs/*/* but result.json) writes the same report.
     kept = out.parent / 'kept'
     for path in out.rglob('*'):
-        if path.is_file() and (path.name in ('result.json', 'weights.npz', 'timing.json')
-                               or path.parent.name == 'figures'):
+        part = path.relative_to(out).parts
+        if path.is_file() and (part[0] != 'runs' or path.name == 'result.json'):
             (kept / path.relative_to(out)).parent.mkdir(parents=True, exist_ok=True)
             (kept / path.relative_to(out)).write_bytes(path.read_bytes())
     r = paper('--quick', '--data', str(demos), '--out', str(kept), '--report-only')
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
-    assert not list(kept.rglob('*.pt'))
+    assert not list(kept.rglob('*.pt')) and not list(kept.rglob('*.npz'))
     tables = [x for x in (kept / 'README.md').read_text().splitlines() if x.startswith('|') or x.startswith('![')]
     assert tables == [x for x in readme.splitlines() if x.startswith('|') or x.startswith('![')]
 

@@ -41,6 +41,9 @@ def add_arguments(parser):
                         choices=['sweep', 'generalisation', 'baseline', 'removal'],
                         help='train only these experiments\' networks (the report shows what exists)')
     parser.add_argument('--report-only', action='store_true', help='write the report from what has finished')
+    parser.add_argument('--shipped', type=Path, default=Path('docs/results.json'),
+                        help="the shipped network's figures (`mtrnn-lang docs`), shown beside the paper-faithful "
+                             'networks; left out if the file is missing (default: docs/results.json)')
 
 
 def run(args) -> int:
@@ -69,6 +72,7 @@ def run(args) -> int:
     pending = start_order([j for j in todo if j.name not in results])
     print(f'{len(todo)} trainings, {len(todo) - len(pending)} already finished; '
           f'{len(datasets["9x9"])} + {len(datasets["3x3"])} sequences (9x9 + 3x3) from {args.data}')
+    shipped = json.loads(args.shipped.read_text()) if args.shipped and args.shipped.is_file() else None
     sitting = {'started': time.strftime('%Y-%m-%d %H:%M:%S'), 'seconds': 0.0, 'trained': 0, 'quick': args.quick}
     timing['runs'].append(sitting)
 
@@ -79,7 +83,7 @@ def run(args) -> int:
         write_json(timing_path, timing)
         return write_report(args.out, plan, all_jobs, results, {
             'total': sum(r['seconds'] for r in timing['runs']), 'this_run': sitting['seconds'],
-            'runs': timing['runs']})
+            'runs': timing['runs']}, shipped)
     if pending and not args.report_only:
         failed = _run_with_ray(pending, datasets, args, plan, results, lambda: save(1))
         if failed:

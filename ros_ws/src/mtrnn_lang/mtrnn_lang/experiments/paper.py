@@ -65,7 +65,8 @@ REMOVALS = ('verb', 'noun', 'location')
 BASELINES = ('lstm', 'gru', 'ctrnn')
 TESTS = {'3x3': ('set1', 'set2'), '9x9': ('set1', 'set2', 'set3')}
 RESULT = 'result.json'
-WEIGHTS = 'weights.npz'                  # a 3x3 test-1 network's masked W, for the weight distances
+WEIGHTS = 'weights.npz'                  # a 3x3 test-1 network's masked W, for the weight distances (not in git)
+DISTANCES = 'weight_distances.json'      # DIR/weight_distances.json: the distances, as soon as both networks exist
 FIGURES = 'figures'                      # DIR/figures: the report's pictures, made as their networks finish
 PCA_FIGURE = 'pca_contexts.png'
 
@@ -226,8 +227,8 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int
               'loss_per_step': (history[-1]['loss'] / (tr.steps.shape[1] - 1)) if history else float('nan'),
               'parameters': parameter_count(model), 'trained_sequences': len(tr), 'held_out_sequences': len(te),
               'network': {'tau_slow': tau_s, 'tau_fast': tau_f, 'n_slow': n_s, 'n_fast': n_f},
-              'machine': {**machine(), 'precision': (load_checkpoint(out / 'checkpoint.pt').get('meta') or {})
-                          .get('precision', '?') if (out / 'checkpoint.pt').exists() else '?'}}
+              'machine': {**machine(), 'precision': (load_checkpoint(selected(out)).get('meta') or {})
+                          .get('precision', '?')}}
     motor = MODALITIES['motor']
     for name, part in (('held_out', te), ('trained', tr)):
         if len(part):
@@ -250,7 +251,7 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
 
     - a generalisation MTRNN: the trajectory figures of the paper's sequences that its set holds out;
     - the all-combinations MTRNN of the default setting (trial 0): the PCA figure and the claims;
-    - a 3x3 test-1 network: its masked weight matrix (the weight distances).
+    - a 3x3 test-1 network: its masked weight matrix, for ``weight_distances`` (2.6 MB: kept out of git).
     """
     extra = {}
     figures = root / FIGURES
@@ -369,3 +370,21 @@ def claims(cf: np.ndarray, cs: np.ndarray, ds) -> list[dict]:
 def weight_distance(a: np.ndarray, b: np.ndarray) -> float:
     """The paper's 2-norm between two networks' masked weight matrices (IO<->Cs removed; ``analyse``)."""
     return float(np.sqrt(((a.astype(np.float64) - b) ** 2).sum()))
+
+
+def update_weight_distances(root: Path) -> dict:
+    """DIR/weight_distances.json: each 3x3 test-1 removal network's distance to the unmodified one, added as
+    soon as both networks' weights are here (the 3x3 trainings start first, so they finish in one sitting);
+    distances measured in an earlier sitting are kept. Returns {removed input: distance}."""
+    path = root / DISTANCES
+    known = json.loads(path.read_text()) if path.exists() else {}
+    base = root / 'runs' / 'mtrnn_3x3_set1' / WEIGHTS
+    found = {}
+    for what in REMOVALS:
+        other = root / 'runs' / f'no-{what}_3x3_set1' / WEIGHTS
+        if what not in known and base.exists() and other.exists():
+            found[what] = weight_distance(np.load(other)['W'], np.load(base)['W'])
+    if found:
+        known.update(found)
+        write_json(path, known)
+    return known

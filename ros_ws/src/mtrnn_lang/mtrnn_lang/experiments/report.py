@@ -1,8 +1,8 @@
 """DIR/README.md of `mtrnn-lang paper`: every table beside the paper's numbers, and the figures as PNG.
 
-Input: the jobs' result.json and weights.npz files and DIR/figures (paper.run_job
-and paper.analyse), no checkpoints: a report from another session's results is the
-same report. RMS values are closed-loop, in normalised units; the removal tables
+Input: the jobs' result.json files, DIR/weight_distances.json and DIR/figures
+(paper.run_job and paper.analyse), no checkpoints: a report from another
+session's results is the same report. RMS values are closed-loop, in normalised units; the removal tables
 use the motor output alone, as the paper does.
 """
 from __future__ import annotations
@@ -39,8 +39,10 @@ def _pct(ok, n) -> str:
     return f'{ok}/{n} ({100 * ok / n:.0f}%)' if n else '–'
 
 
-def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: dict) -> Path:
-    """Write root/README.md and root/figures/*.png; returns the README's path."""
+def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: dict,
+                 shipped: dict | None = None) -> Path:
+    """Write root/README.md from the results; returns its path. ``shipped``: the network `make train` ships
+    (``mtrnn-lang docs``'s results.json), shown beside the paper-faithful ones where it applies."""
     by = {j.name: results.get(j.name) for j in jobs}
     md = ['# Reproduction of Zhong et al., "Sensorimotor Input as a Language Generalisation Tool"', '',
           f'Written by `mtrnn-lang paper`{" --quick" if plan.quick else ""}. '
@@ -52,8 +54,9 @@ def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: d
                'SOMs and a few epochs. It checks that every experiment runs end to end; its numbers are not a '
                'reproduction.', '']
     md += _sweep(plan, jobs, by)
-    md += _generalisation(plan, by)
-    md += _physics_tables(plan, by)
+    shipped = (shipped or {}).get('network')
+    md += _generalisation(plan, by, shipped)
+    md += _physics_tables(plan, by, shipped)
     md += _removal(plan, by)
     md += _weights(root, plan, by)
     md += _figures(root, plan, by)
@@ -81,7 +84,13 @@ def _sweep(plan, jobs, by) -> list[str]:
                         'paper: mean'], rows)
 
 
-def _generalisation(plan, by) -> list[str]:
+SHIPPED = 'shipped (`make train`)'
+SHIPPED_NOTE = ('*shipped*: the network `make train` ships for the demo (`docs/results.json`, from `mtrnn-lang docs`): '
+                'the same MTRNN and held-out set, trained with nine more combinations kept out for validation and '
+                'stopped at its lowest validation RMS.')
+
+
+def _generalisation(plan, by, shipped=None) -> list[str]:
     md = _section('Experiment 2: generalisation to held-out combinations',
                   'Closed-loop RMS from the first step only, on the held-out combinations (paper table "RMS Error '
                   'of the Generalisation Tests"), for the MTRNN and the baselines of about its parameter count: over '
@@ -99,11 +108,16 @@ def _generalisation(plan, by) -> list[str]:
             h = r['held_out']
             rows.append([ho, kind, f'{r["parameters"]:,}', _f(h['all']), *(_f(x) for x in h['ranges']),
                          _f(r['trained']['all'])])
-    return md + _table(['set', 'network', 'parameters', 'held-out RMS', '1-20', '21-40', '41-60', '61-80',
-                        '81-100', 'trained RMS'], rows)
+        if shipped and shipped.get('holdout') == ho:
+            h = shipped['rms']['held_out']
+            rows.append([ho, SHIPPED, '–', _f(h['all']), *(_f(x) for x in h['ranges']),
+                         _f(shipped['rms']['trained']['all'])])
+    md += _table(['set', 'network', 'parameters', 'held-out RMS', '1-20', '21-40', '41-60', '61-80',
+                  '81-100', 'trained RMS'], rows)
+    return md + ([SHIPPED_NOTE, ''] if shipped else [])
 
 
-def _physics_tables(plan, by) -> list[str]:
+def _physics_tables(plan, by, shipped=None) -> list[str]:
     md = _section('Behaviour in physics',
                   f'Every held-out combination at locations {", ".join(map(str, plan.locations))}, performed by '
                   'the controller in the simulator (fixate, 99 generated targets, settle) and scored by the verb\'s '
@@ -120,6 +134,10 @@ def _physics_tables(plan, by) -> list[str]:
         rows.append(row)
     per = {k: tally(every[k]) for k in kinds}
     md += _table(['held-out set', 'MTRNN', 'LSTM', 'GRU', 'CTRNN'], rows)
+    if shipped and 'physics' in shipped:
+        p = shipped['physics']['held_out']
+        md += [f'The {SHIPPED} network on {shipped["holdout"]}: {_pct(p["achieved"], p["total"])}. '
+               + SHIPPED_NOTE, '']
     for key in ('verb', 'noun'):
         names = sorted({n for k in per for n in per[k][key]})
         if not names:
@@ -164,15 +182,9 @@ def _weights(root, plan, by) -> list[str]:
                   'The paper\'s 2-norm between the weight matrix trained without an input and the one trained with '
                   'everything, same initial weights.')
 
-    def weights(name):
-        path = root / 'runs' / name / paper.WEIGHTS
-        return np.load(path)['W'] if by.get(name) and path.exists() else None
-    base = weights('mtrnn_3x3_set1')
-    rows = []
-    for what in paper.REMOVALS:
-        other = weights(f'no-{what}_3x3_set1')
-        d = paper.weight_distance(other, base) if base is not None and other is not None else None
-        rows.append([f'without {what}', _f(d), f'{PAPER_WEIGHT_DISTANCE[what]:.4f}'])
+    distances = paper.update_weight_distances(root)
+    rows = [[f'without {what}', _f(distances.get(what)), f'{PAPER_WEIGHT_DISTANCE[what]:.4f}']
+            for what in paper.REMOVALS]
     return md + _table(['network', 'ours', 'paper'], rows)
 
 

@@ -5,7 +5,8 @@ Subscribes to /command, /semantic_command, /command_status, /joint_states,
 and every /objects/<name>/pose (under the node's namespace), and writes each
 message as it arrives, stamped with the node's clock (simulated time with
 ``use_sim_time``). The bag appears at ``<out>/<name>`` only when the node stops
-(Ctrl-C, or after ``duration`` wall seconds), so a bag is complete or absent.
+(Ctrl-C, or ``duration`` wall seconds after its first message: a graph that is slow
+to start still gives that much), so a bag is complete or absent.
 
 Such a bag is training data: `mtrnn-lang dataset info DIR` and `mtrnn-lang
 train --data DIR` read a folder of them, each command in a bag one sequence
@@ -49,8 +50,8 @@ class RecorderNode(Node):
         out = Path(declare(self, 'out', 'recordings', 'folder the bag goes to', read_only=True))
         name = declare(self, 'name', '', "the bag's name; '' = demo_DATE_TIME", read_only=True) \
             or time.strftime('demo_%Y%m%d_%H%M%S')
-        self.duration = declare(self, 'duration', 0.0, 'wall seconds to record; 0 = until stopped',
-                                read_only=True, low=0.0)
+        self.duration = declare(self, 'duration', 0.0, 'wall seconds to record from the first message; '
+                                '0 = until stopped', read_only=True, low=0.0)
         objects = declare(self, 'objects', list(NAMES), 'objects whose poses are recorded', read_only=True)
         self.writer = BagWriter(out / name, metadata={'recorded_by': 'recorder node'})
         self.count = 0
@@ -64,17 +65,19 @@ class RecorderNode(Node):
         tracking = self.resolve_topic_name(Topic.TRACKER_OBJECT)
         self.create_subscription(String, Topic.TRACKER_OBJECT,
                                  guarded(self, lambda msg: self.on_message(tracking, msg)), latched)
-        self.started = time.monotonic()
+        self.started: float | None = None     # wall time of the first message
         if self.duration > 0:
             self.create_timer(0.1, self.check_duration)
         self.get_logger().info(f'recording {len(topics) + 1} topics to {out / name}')
 
     def on_message(self, topic: str, msg) -> None:
+        if self.started is None:
+            self.started = time.monotonic()
         self.writer.write_msg(topic, msg, self.get_clock().now().nanoseconds)
         self.count += 1
 
     def check_duration(self) -> None:
-        if time.monotonic() - self.started >= self.duration:
+        if self.started is not None and time.monotonic() - self.started >= self.duration:
             raise SystemExit(0)
 
     def finish(self) -> None:
