@@ -75,7 +75,7 @@ docs: setup
 
 # Every experiment of the paper (hours: many trainings, one per core, through Ray); resumes when rerun.
 paper: setup
-	$(BIN)/mtrnn-lang paper --data data/demos --out docs/paper
+	$(BIN)/mtrnn-lang paper --data data/demos --out docs/paper --readme README.md
 
 clean:
 	rm -rf ros_ws/build ros_ws/install ros_ws/log out

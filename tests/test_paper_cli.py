@@ -58,8 +58,16 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
         if path.is_file() and (part[0] != 'runs' or path.name == 'result.json'):
             (kept / path.relative_to(out)).parent.mkdir(parents=True, exist_ok=True)
             (kept / path.relative_to(out)).write_bytes(path.read_bytes())
-    r = paper('--quick', '--data', str(demos), '--out', str(kept), '--report-only')
+    project = tmp_path / 'PROJECT.md'        # a project README's summary block, rewritten from the results
+    project.write_text('intro\n<!-- mtrnn-lang paper: begin -->\nSTALE\n<!-- mtrnn-lang paper: end -->\noutro\n')
+    r = paper('--quick', '--data', str(demos), '--out', str(kept), '--report-only', '--readme', str(project))
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    summary = project.read_text()
+    assert summary.startswith('intro\n') and summary.endswith('outro\n') and 'STALE' not in summary
+    assert 'From [the report](kept/README.md)' in summary and '13 of 13 trainings' in summary, summary
+    for line in ('Generalisation, set1 held out', 'Input removal, 3x3 test 1', 'Input removal, 9x9 test 1',
+                 'Weight distances', 'The qualitative claims'):
+        assert line in summary, summary
     assert not list(kept.rglob('*.pt')) and not list(kept.rglob('*.npz'))
     tables = [x for x in (kept / 'README.md').read_text().splitlines() if x.startswith('|') or x.startswith('![')]
     assert tables == [x for x in readme.splitlines() if x.startswith('|') or x.startswith('![')]

@@ -94,11 +94,11 @@ def _relative(path: Path) -> str:
         return str(path)
 
 
-def rewrite_block(text: str, block: str) -> str:
-    """``text`` with what lies between the `make docs` markers replaced by ``block``."""
-    head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    return head + BEGIN + '\n' + block + END + tail
+def rewrite_block(text: str, block: str, begin: str = BEGIN, end: str = END) -> str:
+    """``text`` with what lies between the markers (`make docs`'s by default) replaced by ``block``."""
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    return head + begin + '\n' + block + end + tail
 
 
 def pictures(checkpoint: Path, network: dict, outcomes: list[dict], docs: Path, location: int) -> dict:

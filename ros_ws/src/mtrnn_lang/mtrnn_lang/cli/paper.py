@@ -41,6 +41,9 @@ def add_arguments(parser):
                         choices=['sweep', 'generalisation', 'baseline', 'removal'],
                         help='train only these experiments\' networks (the report shows what exists)')
     parser.add_argument('--report-only', action='store_true', help='write the report from what has finished')
+    parser.add_argument('--readme', type=Path,
+                        help='also rewrite the summary between this file\'s "<!-- mtrnn-lang paper: begin -->" and '
+                             '"end -->" markers (`make paper`: README.md)')
     parser.add_argument('--shipped', type=Path, default=Path('docs/results.json'),
                         help="the shipped network's figures (`mtrnn-lang docs`), shown beside the paper-faithful "
                              'networks; left out if the file is missing (default: docs/results.json)')
@@ -91,7 +94,22 @@ def run(args) -> int:
     path = save()
     total = sum(r['seconds'] for r in timing['runs'])
     print(f'report: {path} (this run {sitting["seconds"] / 60:.1f} min, all runs {total / 60:.1f} min)')
+    if args.readme:
+        _summary_to(args.readme, path, plan, all_jobs, results)
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
+
+
+def _summary_to(readme: Path, report: Path, plan, all_jobs, results) -> None:
+    from ..experiments.report import SUMMARY_BEGIN, SUMMARY_END, summary
+    from .docs import rewrite_block
+    text = readme.read_text() if readme.is_file() else ''
+    if SUMMARY_BEGIN not in text or SUMMARY_END not in text:
+        print(f'note: {readme} has no {SUMMARY_BEGIN} ... {SUMMARY_END} block; the summary is not written')
+        return
+    link = os.path.relpath(report, readme.resolve().parent if report.is_absolute() else readme.parent)
+    readme.write_text(rewrite_block(text, summary(report.parent, plan, all_jobs, results, link),
+                                    SUMMARY_BEGIN, SUMMARY_END))
+    print(f'rewrote the summary in {readme}')
 
 
 def _finished(root: Path, all_jobs) -> dict:

@@ -15,6 +15,51 @@ from ..control.physics import VERBS, confusion, tally
 from . import paper
 from .paper import PAPER_REMOVAL, PAPER_RMS, PAPER_SWEEP, PAPER_WEIGHT_DISTANCE, Job, Plan, setting_name
 
+SUMMARY_BEGIN, SUMMARY_END = '<!-- mtrnn-lang paper: begin -->', '<!-- mtrnn-lang paper: end -->'
+
+
+def summary(root: Path, plan: Plan, jobs: list[Job], results: dict, link: str) -> str:
+    """A few lines for the project's README: what has reproduced so far and what has not, from the results."""
+    by = {j.name: results.get(j.name) for j in jobs}
+    lines = [f'From [the report]({link}) (`make paper`; {sum(1 for r in by.values() if r)} of {len(jobs)} '
+             'trainings finished so far):', '']
+    for ho in plan.sets:
+        r = by.get(f'mtrnn_9x9_{ho}')
+        if r:
+            ok, n = _physics(r.get('physics', []))
+            lines.append(f'- Generalisation, {ho} held out: closed-loop RMS {_f(r["held_out"]["all"])} on the held-out '
+                         f'combinations against the paper\'s {PAPER_RMS[ho][0]:.4f} (trained: '
+                         f'{_f(r["trained"]["all"])}); in physics {_pct(ok, n)} of the held-out actions achieved.')
+    for dataset in ('3x3', '9x9'):
+        base = by.get(f'mtrnn_{dataset}_set1')
+        removed = {w: by.get(f'no-{w}_{dataset}_set1') for w in paper.REMOVALS}
+        if base and all(removed.values()):
+            gen = {w: r['held_out']['motor']['all'] for w, r in removed.items()}
+            lines.append(f'- Input removal, {dataset} test 1: generalisation error '
+                         f'{_f(base["held_out"]["motor"]["all"])} with every input, '
+                         + ', '.join(f'{_f(gen[w])} without the {w}' for w in paper.REMOVALS) + '. '
+                         + _ranking(gen, {w: PAPER_REMOVAL[dataset][w][0][1] for w in paper.REMOVALS}))
+    distances = paper.update_weight_distances(root)
+    if all(w in distances for w in paper.REMOVALS):
+        lines.append('- Weight distances to the unmodified 3x3 network: ' + ', '.join(
+            f'{distances[w]:.3g} without the {w}' for w in paper.REMOVALS) + ' (paper: ' + ', '.join(
+            f'{PAPER_WEIGHT_DISTANCE[w]:.2f}' for w in paper.REMOVALS) + '). '
+            + _ranking(distances, PAPER_WEIGHT_DISTANCE))
+    claims = (by.get(f'sweep_{setting_name(paper.DEFAULT_SETTING)}_t0') or {}).get('claims')
+    if claims:
+        lines.append('- The qualitative claims: ' + '; '.join(
+            f'{c["claim"]}: {"held" if c["held"] else "not held"}' for c in claims) + '.')
+    if len(lines) == 2:
+        lines.append('- Nothing has finished yet.')
+    return '\n'.join(lines) + '\n\n'
+
+
+def _ranking(ours: dict, theirs: dict) -> str:
+    """Whether the paper's order of the removed inputs (largest first) holds in ours."""
+    order = [sorted(paper.REMOVALS, key=d.get, reverse=True) for d in (ours, theirs)]
+    return f'The paper\'s ranking ({" > ".join(order[1])}) ' + (
+        'holds.' if order[0] == order[1] else f'does not hold here ({" > ".join(order[0])}).')
+
 
 def _f(x, digits=4) -> str:
     return '–' if x is None else f'{x:.{digits}f}'
