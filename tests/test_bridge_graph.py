@@ -74,6 +74,7 @@ def test_bridge_publishes_follows_targets_tracks_and_objects_move(ros_env, ros_n
         ball = np.array([poses[-1].pose.position.x, poses[-1].pose.position.y, poses[-1].pose.position.z])
         seen = np.array([targets[-1].point.x, targets[-1].point.y, targets[-1].point.z])
         assert np.linalg.norm(seen[:2] - ball[:2]) < 0.02
+        spin_until(node, lambda: False, 1.5)    # no controller: the bridge holds for a first point, 1 s at most
 
         # A scripted hand motion pushes the ball: waypoints from IK on a local copy of the scene.
         x, y = objects.LOCATIONS[2]
@@ -93,3 +94,5 @@ def test_bridge_publishes_follows_targets_tracks_and_objects_move(ros_env, ros_n
         assert spin_until(node, lambda: poses and np.hypot(poses[-1].pose.position.x - start[0],
                                                            poses[-1].pose.position.y - start[1]) > 0.03, 15.0)
         assert not graph.dead()
+    # No controller acted on the command: the bridge waited for a first point, then said why it went on.
+    assert 'lockstep: no first trajectory point within 1 s' in (tmp_path / 'icub_sim_bridge.log').read_text()

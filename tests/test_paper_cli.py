@@ -46,22 +46,28 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     physics = json.loads((out / 'runs' / 'mtrnn_9x9_set1' / 'result.json').read_text())['physics']
     assert len(physics) == 9 and {p['location'] for p in physics} == {1}   # set 1 at the recorded location
     assert readme.count('| held |') + readme.count('| not held |') == 3
-    for png in ('pca_contexts.png', 'sequence_61.png'):
+    for png in ('pca_contexts.png', 'sequence_61_set1.png'):
         assert (out / 'figures' / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert 'wall time' in readme
     assert re.search(r'\| without verb \| \d+\.\d{4} \|', readme), readme   # weight_distances.json
 
-    # What git keeps of a run (.gitignore: no runs/*/* but result.json) writes the same report.
+    # What git keeps of a run under docs/paper (the repository's .gitignore decides) writes the same report,
+    # with no demonstrations at hand (a fresh checkout has none).
     kept = out.parent / 'kept'
-    for path in out.rglob('*'):
-        part = path.relative_to(out).parts
-        if path.is_file() and (part[0] != 'runs' or path.name == 'result.json'):
-            (kept / path.relative_to(out)).parent.mkdir(parents=True, exist_ok=True)
-            (kept / path.relative_to(out)).write_bytes(path.read_bytes())
+    files = [p.relative_to(out) for p in out.rglob('*') if p.is_file()]
+    repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    ignored = subprocess.run(['git', 'check-ignore', '--no-index', '--stdin'], cwd=repo, capture_output=True,
+                             text=True, input='\n'.join(f'docs/paper/{f}' for f in files)).stdout.split()
+    for f in files:
+        if f'docs/paper/{f}' not in ignored:
+            (kept / f).parent.mkdir(parents=True, exist_ok=True)
+            (kept / f).write_bytes((out / f).read_bytes())
+    assert (kept / 'runs' / 'mtrnn_9x9_set1' / 'result.json').exists() and (kept / 'weight_distances.json').exists()
     project = tmp_path / 'PROJECT.md'        # a project README's summary block, rewritten from the results
     project.write_text('intro\n<!-- mtrnn-lang paper: begin -->\nSTALE\n<!-- mtrnn-lang paper: end -->\noutro\n')
-    r = paper('--quick', '--data', str(demos), '--out', str(kept), '--report-only', '--readme', str(project))
-    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    r = paper('--quick', '--data', str(tmp_path / 'none'), '--out', str(kept), '--report-only', '--readme',
+              str(project))
+    assert r.returncode == 0 and f'{EXPECTED_JOBS} already finished' in r.stdout, r.stdout[-3000:] + r.stderr[-3000:]
     summary = project.read_text()
     assert summary.startswith('intro\n') and summary.endswith('outro\n') and 'STALE' not in summary
     assert 'From [the report](kept/README.md)' in summary and '13 of 13 trainings' in summary, summary
@@ -71,6 +77,12 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     assert not list(kept.rglob('*.pt')) and not list(kept.rglob('*.npz'))
     tables = [x for x in (kept / 'README.md').read_text().splitlines() if x.startswith('|') or x.startswith('![')]
     assert tables == [x for x in readme.splitlines() if x.startswith('|') or x.startswith('![')]
+
+    # Without the weight distances (and the weights, which git does not keep) the four 3x3 test-1 networks
+    # count as unfinished: a rerun trains them again.
+    (kept / 'weight_distances.json').unlink()
+    r = paper('--quick', '--data', str(tmp_path / 'none'), '--out', str(kept), '--report-only')
+    assert r.returncode == 0 and f'{EXPECTED_JOBS - 4} already finished' in r.stdout, r.stdout[-3000:]
 
     # A rerun keeps what finished; a training whose result was lost is evaluated again from its checkpoint.
     (out / 'runs' / 'lstm_9x9_set1' / 'result.json').unlink()

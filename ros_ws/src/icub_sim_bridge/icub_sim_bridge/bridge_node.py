@@ -75,6 +75,7 @@ class Action:
     judge_at: float | None = None      # simulation time of the verdict, once the action is done
     moving: bool = False               # a trajectory arrived since the command
     awaited: bool = False              # at real_time_factor 0: the first point was waited for
+    warned: bool = False               # a lockstep wait timed out and the log said so (once per action)
 
 
 class BridgeNode(Node):
@@ -319,11 +320,13 @@ class BridgeNode(Node):
             self._waiting_since = now
         if now - self._waiting_since < self.lockstep_timeout:
             return True
-        if act.moving and not act.awaited:   # once per action: a controller that lags mid-action
+        if not act.warned:   # once per action
+            act.warned = True
             self.get_logger().warning(
-                f'lockstep: no trajectory point within {self.lockstep_timeout:g} s (wall) at t = {self.sim.time:.2f}'
-                ' s; stepping on without it, so the action may differ from one at another speed (a busy machine? '
-                'raise lockstep_timeout)')
+                f'lockstep: no {"next" if act.moving else "first"} trajectory point within '
+                f'{self.lockstep_timeout:g} s (wall) at t = {self.sim.time:.2f} s; stepping on without it, so the '
+                'action may differ from one at another speed (no controller? a busy machine? raise '
+                'lockstep_timeout)')
         act.awaited = True     # nothing came: no controller is acting on it, go on at full speed
         return self._stop_waiting()
 

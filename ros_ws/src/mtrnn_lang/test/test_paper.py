@@ -25,6 +25,9 @@ def test_cheapest_trainings_start_first_and_every_one_still_runs():
     order = paper.start_order(jobs)
     assert sorted(j.name for j in order) == sorted(j.name for j in jobs)
     assert [j.dataset for j in order[:8]] == ['3x3'] * 8          # 54 sequences each, before any 486-sequence one
+    # test 1's four (the weight distances need all four at once) first of all
+    assert [j.name for j in order[:4]] == ['mtrnn_3x3_set1', 'no-verb_3x3_set1', 'no-noun_3x3_set1',
+                                           'no-location_3x3_set1']
     assert [j.name for j in order[8:11]] == ['mtrnn_9x9_set1', 'mtrnn_9x9_set2', 'mtrnn_9x9_set3']
     assert order[-1].experiment == 'sweep'
 

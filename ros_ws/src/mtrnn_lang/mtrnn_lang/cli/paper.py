@@ -22,6 +22,8 @@ import os
 import time
 from pathlib import Path
 
+SAVE_EVERY_S = 300   # seconds between saves of the timing and the report while trainings run
+
 
 def add_arguments(parser):
     parser.add_argument('--out', type=Path, required=True, help='report folder (README.md, figures/, runs/)')
@@ -45,58 +47,77 @@ def add_arguments(parser):
                         help='also rewrite the summary between this file\'s "<!-- mtrnn-lang paper: begin -->" and '
                              '"end -->" markers (`make paper`: README.md)')
     parser.add_argument('--shipped', type=Path, default=Path('docs/results.json'),
-                        help="the shipped network's figures (`mtrnn-lang docs`), shown beside the paper-faithful "
+                        help="the shipped network's numbers (`mtrnn-lang docs`), shown beside the paper-faithful "
                              'networks; left out if the file is missing (default: docs/results.json)')
 
 
 def run(args) -> int:
-    from ..demos.dataset import load
     from ..experiments.paper import Plan, jobs, start_order, write_json
     from ..experiments.report import write_report
-    from ..language import dictionary
 
-    if not args.data.is_dir():
-        print(f'error: {args.data}: no demonstrations; record them with `mtrnn-lang record --out {args.data}`')
-        return 2
     plan = Plan.reduced(epochs=args.epochs) if args.quick else Plan.full(args.epochs)
-    args.out.mkdir(parents=True, exist_ok=True)
-    datasets = {name: load(args.data, dictionary.load(name), quiet=True) for name in ('9x9', '3x3')}
-    if not len(datasets['9x9']) or not len(datasets['3x3']):
-        print(f'error: {args.data} lacks the 9x9 or the 3x3 combinations; record them with `mtrnn-lang record`')
-        return 2
-    if args.quick:
-        plan.locations = tuple(sorted(set(datasets['9x9'].locations)))[:1]
     all_jobs = jobs(plan)
     todo = [j for j in all_jobs if j.experiment in args.only] if args.only else all_jobs
-    timing_path = args.out / 'timing.json'
-    timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
-    start = time.perf_counter()
     results = _finished(args.out, all_jobs)
     pending = start_order([j for j in todo if j.name not in results])
-    print(f'{len(todo)} trainings, {len(todo) - len(pending)} already finished; '
-          f'{len(datasets["9x9"])} + {len(datasets["3x3"])} sequences (9x9 + 3x3) from {args.data}')
+    datasets = None
+    if args.report_only:     # from the results alone: no demonstrations needed (a fresh checkout has none)
+        seen = sorted({o['location'] for r in results.values() for o in r.get('physics', [])})
+        plan.locations = tuple(seen) or plan.locations
+    else:
+        datasets = _datasets(args.data)
+        if datasets is None:
+            return 2
+        if args.quick:
+            plan.locations = tuple(sorted(set(datasets['9x9'].locations)))[:1]
+    args.out.mkdir(parents=True, exist_ok=True)
+    print(f'{len(todo)} trainings, {len(todo) - len(pending)} already finished'
+          + (f'; {len(datasets["9x9"])} + {len(datasets["3x3"])} sequences (9x9 + 3x3) from {args.data}'
+             if datasets else ''))
+    timing_path = args.out / 'timing.json'
+    timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
     shipped = json.loads(args.shipped.read_text()) if args.shipped and args.shipped.is_file() else None
+    start = time.perf_counter()
     sitting = {'started': time.strftime('%Y-%m-%d %H:%M:%S'), 'seconds': 0.0, 'trained': 0, 'quick': args.quick}
-    timing['runs'].append(sitting)
+    if pending and not args.report_only:   # a sitting that trains; a report-only run is not one
+        timing['runs'].append(sitting)
 
     def save(finished: int = 0) -> Path:
-        """timing.json and the report, rewritten as each training finishes: a sitting cut off loses neither."""
-        sitting['seconds'] = time.perf_counter() - start
-        sitting['trained'] += finished
-        write_json(timing_path, timing)
-        return write_report(args.out, plan, all_jobs, results, {
-            'total': sum(r['seconds'] for r in timing['runs']), 'this_run': sitting['seconds'],
-            'runs': timing['runs']}, shipped)
+        """timing.json, the report and the README's summary, rewritten as each training finishes and every few
+        minutes: a sitting cut off loses at most those minutes of its wall time."""
+        if timing['runs'] and timing['runs'][-1] is sitting:
+            sitting['seconds'] = time.perf_counter() - start
+            sitting['trained'] += finished
+            write_json(timing_path, timing)
+        runs = timing['runs']
+        path = write_report(args.out, plan, all_jobs, results, {
+            'total': sum(r['seconds'] for r in runs), 'this_run': runs[-1]['seconds'] if runs else 0.0,
+            'runs': runs}, shipped)
+        if args.readme:
+            _summary_to(args.readme, path, plan, all_jobs, results)
+        return path
     if pending and not args.report_only:
-        failed = _run_with_ray(pending, datasets, args, plan, results, lambda: save(1))
+        failed = _run_with_ray(pending, datasets, args, plan, results, save)
         if failed:
             print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
     path = save()
     total = sum(r['seconds'] for r in timing['runs'])
-    print(f'report: {path} (this run {sitting["seconds"] / 60:.1f} min, all runs {total / 60:.1f} min)')
-    if args.readme:
-        _summary_to(args.readme, path, plan, all_jobs, results)
+    print(f'report: {path} (this sitting {sitting["seconds"] / 60:.1f} min, all sittings {total / 60:.1f} min)')
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
+
+
+def _datasets(data: Path) -> dict | None:
+    """The 9x9 and 3x3 demonstrations of ``data``; None (with the reason printed) if it lacks them."""
+    from ..demos.dataset import load
+    from ..language import dictionary
+    if not data.is_dir():
+        print(f'error: {data}: no demonstrations; record them with `mtrnn-lang record --out {data}`')
+        return None
+    datasets = {name: load(data, dictionary.load(name), quiet=True) for name in ('9x9', '3x3')}
+    if not len(datasets['9x9']) or not len(datasets['3x3']):
+        print(f'error: {data} lacks the 9x9 or the 3x3 combinations; record them with `mtrnn-lang record`')
+        return None
+    return datasets
 
 
 def _summary_to(readme: Path, report: Path, plan, all_jobs, results) -> None:
@@ -106,25 +127,20 @@ def _summary_to(readme: Path, report: Path, plan, all_jobs, results) -> None:
     if SUMMARY_BEGIN not in text or SUMMARY_END not in text:
         print(f'note: {readme} has no {SUMMARY_BEGIN} ... {SUMMARY_END} block; the summary is not written')
         return
-    link = os.path.relpath(report, readme.resolve().parent if report.is_absolute() else readme.parent)
+    link = os.path.relpath(os.path.abspath(report), os.path.abspath(readme.parent))
     readme.write_text(rewrite_block(text, summary(report.parent, plan, all_jobs, results, link),
                                     SUMMARY_BEGIN, SUMMARY_END))
-    print(f'rewrote the summary in {readme}')
 
 
 def _finished(root: Path, all_jobs) -> dict:
-    from ..experiments.paper import RESULT
-    out = {}
-    for j in all_jobs:
-        path = root / 'runs' / j.name / RESULT
-        if path.exists():
-            out[j.name] = json.loads(path.read_text())
-    return out
+    """The results of the finished trainings (paper.finished decides which are)."""
+    from ..experiments.paper import finished
+    return {j.name: r for j in all_jobs if (r := finished(root, j)) is not None}
 
 
 def _run_with_ray(pending, datasets, args, plan, results, finished) -> list[str]:
-    """Each training a Ray task with its threads' CPUs; results arrive as they finish (``finished()`` is
-    called after each). Returns the failed names."""
+    """Each training a Ray task with its threads' CPUs; results arrive as they finish (``finished(1)`` is
+    called after each, ``finished(0)`` every SAVE_EVERY_S without one). Returns the failed names."""
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
     if not args.address:
         # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
@@ -148,15 +164,19 @@ def _run_with_ray(pending, datasets, args, plan, results, finished) -> list[str]
         refs = {task.remote(j, data_ref, str(args.out.resolve()), plan, threads): j for j in pending}
         bar = tqdm(total=len(refs), unit='training', dynamic_ncols=True)
         while refs:
-            done, _ = ray.wait(list(refs), num_returns=1)
+            done, _ = ray.wait(list(refs), num_returns=1, timeout=SAVE_EVERY_S)
+            if not done:        # nothing finished for a while: the sitting's wall time so far goes on disk
+                finished(0)
+                continue
             job = refs.pop(done[0])
             try:
                 results[job.name] = ray.get(done[0])
                 bar.set_postfix_str(job.name)
-                finished()
             except Exception as exc:  # noqa: BLE001 - one failed training must not lose the others
                 failed.append(job.name)
                 tqdm.write(f'{job.name} failed: {str(exc).splitlines()[-1] if str(exc) else exc!r}')
+            else:
+                finished(1)     # outside the try: a report that fails is not a failed training
             bar.update()
         bar.close()
     finally:

@@ -207,8 +207,8 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int
     from ..learning.recipe import fit, prepare, split_of
 
     out = Path(root) / 'runs' / job.name
-    if (out / RESULT).exists():
-        return json.loads((out / RESULT).read_text())
+    if (done := finished(Path(root), job)) is not None:
+        return done
     if threads:
         torch.set_num_threads(threads)
     out.mkdir(parents=True, exist_ok=True)
@@ -244,14 +244,29 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int
     return result
 
 
+def finished(root: Path, job: Job) -> dict | None:
+    """A job's result if it has finished, else None. A 3x3 test-1 network has not, while a weight distance
+    it takes part in is still to measure and its weights are gone (they stay out of git: a fresh checkout of a
+    run that ended between the two networks trains it again, 15 minutes)."""
+    path = root / 'runs' / job.name / RESULT
+    if not path.exists():
+        return None
+    if job.dataset == '3x3' and job.holdout == 'set1' and not (path.parent / WEIGHTS).exists():
+        known = json.loads((root / DISTANCES).read_text()) if (root / DISTANCES).exists() else {}
+        if any(w not in known and (job.removal in ('none', w)) for w in REMOVALS):
+            return None
+    return json.loads(path.read_text())
+
+
 def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
     """What the report needs from a network itself, made while its checkpoint is here: the report is then
-    written from the result.json files, the weights.npz files and DIR/figures alone, which are small enough
-    for git; the checkpoints are not kept.
+    written from the result.json files, DIR/weight_distances.json and DIR/figures alone, which are small
+    enough for git; the checkpoints are not kept.
 
     - a generalisation MTRNN: the trajectory figures of the paper's sequences that its set holds out;
     - the all-combinations MTRNN of the default setting (trial 0): the PCA figure and the claims;
-    - a 3x3 test-1 network: its masked weight matrix, for ``weight_distances`` (2.6 MB: kept out of git).
+    - a 3x3 test-1 network: its masked weight matrix, for ``update_weight_distances`` (2.6 MB, so not in git:
+      the distances are, in DIR/weight_distances.json).
     """
     extra = {}
     figures = root / FIGURES
@@ -264,23 +279,34 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
             if i is None or (ds.verbs[i], ds.nouns[i]) not in held:
                 continue
             figures.mkdir(exist_ok=True)
-            path = figures / f'sequence_{index}.png'
-            _trajectory_figure(model, codec, ds, i, path, f'held out in {job.holdout}')
+            path = figures / f'sequence_{index}_{job.holdout}.png'     # sets share sequences, e.g. 484
+            _atomically(path, lambda tmp, i=i: _trajectory_figure(model, codec, ds, i, tmp,
+                                                                  f'held out in {job.holdout}'))
             extra['figures'].append({'sequence': index, 'file': f'{FIGURES}/{path.name}', 'verb': ds.verbs[i],
                                      'noun': ds.nouns[i], 'location': int(ds.locations[i])})
     if job.experiment == 'sweep' and tuple(job.setting) == DEFAULT_SETTING and job.trial == 0:
         from . import plots
         cf, cs = context_trajectories(model, codec, ds)
         figures.mkdir(exist_ok=True)
-        plots.pca_contexts(cf, cs, ds, figures / PCA_FIGURE)
+        _atomically(figures / PCA_FIGURE, lambda tmp: plots.pca_contexts(cf, cs, ds, tmp))
         extra['claims'] = [{**c, 'held': bool(c['held'])} for c in claims(cf, cs, ds)]
     if job.dataset == '3x3' and job.holdout == 'set1' and hasattr(model, 'mask'):
         masked = (model.W * model.mask).detach().numpy().astype(np.float32)
-        fd, tmp = tempfile.mkstemp(dir=out, suffix='.npz')
-        with os.fdopen(fd, 'wb') as f:
-            np.savez_compressed(f, W=masked)
-        os.replace(tmp, out / WEIGHTS)
+        _atomically(out / WEIGHTS, lambda tmp: np.savez_compressed(tmp, W=masked))
     return extra
+
+
+def _atomically(path: Path, write) -> None:
+    """``write(tmp)`` to a temporary file beside ``path`` (same suffix), then put it in place: a sitting cut
+    off mid-write leaves the old file or none, never half of one."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix='.tmp-', suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(Path(tmp))
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
 
 
 def _trajectory_figure(model, codec, ds, i, path, note) -> None:
@@ -294,10 +320,11 @@ def _trajectory_figure(model, codec, ds, i, path, note) -> None:
 
 def write_json(path: Path, data) -> None:
     """Atomically: a half-written result never looks finished."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
-    with os.fdopen(fd, 'w') as f:
-        json.dump(data, f, indent=1)
-    os.replace(tmp, path)
+    write_text(path, json.dumps(data, indent=1))
+
+
+def write_text(path: Path, text: str) -> None:
+    _atomically(path, lambda tmp: tmp.write_text(text))
 
 
 # -- analysis of trained networks ----------------------------------------------------------------

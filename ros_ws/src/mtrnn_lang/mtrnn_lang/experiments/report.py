@@ -43,7 +43,7 @@ def summary(root: Path, plan: Plan, jobs: list[Job], results: dict, link: str) -
     if all(w in distances for w in paper.REMOVALS):
         lines.append('- Weight distances to the unmodified 3x3 network: ' + ', '.join(
             f'{distances[w]:.3g} without the {w}' for w in paper.REMOVALS) + ' (paper: ' + ', '.join(
-            f'{PAPER_WEIGHT_DISTANCE[w]:.2f}' for w in paper.REMOVALS) + '). '
+            f'{PAPER_WEIGHT_DISTANCE[w]:.4g}' for w in paper.REMOVALS) + '). '
             + _ranking(distances, PAPER_WEIGHT_DISTANCE))
     claims = (by.get(f'sweep_{setting_name(paper.DEFAULT_SETTING)}_t0') or {}).get('claims')
     if claims:
@@ -107,7 +107,7 @@ def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: d
     md += _figures(root, plan, by)
     md += _wall_time(jobs, by, wall.get('runs', []))
     path = root / 'README.md'
-    path.write_text('\n'.join(md) + '\n')
+    paper.write_text(path, '\n'.join(md) + '\n')
     return path
 
 
@@ -181,8 +181,7 @@ def _physics_tables(plan, by, shipped=None) -> list[str]:
     md += _table(['held-out set', 'MTRNN', 'LSTM', 'GRU', 'CTRNN'], rows)
     if shipped and 'physics' in shipped:
         p = shipped['physics']['held_out']
-        md += [f'The {SHIPPED} network on {shipped["holdout"]}: {_pct(p["achieved"], p["total"])}. '
-               + SHIPPED_NOTE, '']
+        md += [f'The {SHIPPED} network (see above) on {shipped["holdout"]}: {_pct(p["achieved"], p["total"])}.', '']
     for key in ('verb', 'noun'):
         names = sorted({n for k in per for n in per[k][key]})
         if not names:
@@ -261,9 +260,9 @@ def _figures(root, plan, by) -> list[str]:
     """The pictures and claims that paper.analyse made as their networks finished."""
     md = ['## Figures', '']
     shown = {}
-    for ho in plan.sets:
+    for ho in plan.sets:     # the first set that holds a sequence out shows it
         for fig in (by.get(f'mtrnn_9x9_{ho}') or {}).get('figures', []):
-            shown[fig['sequence']] = (ho, fig)
+            shown.setdefault(fig['sequence'], (ho, fig))
     for index in paper.FIGURE_SEQUENCES:
         if index not in shown:
             md += [f'- Sequence {index}: not in this data, or no finished network holds it out.', '']

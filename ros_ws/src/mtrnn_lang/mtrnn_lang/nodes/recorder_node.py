@@ -65,7 +65,7 @@ class RecorderNode(Node):
         tracking = self.resolve_topic_name(Topic.TRACKER_OBJECT)
         self.create_subscription(String, Topic.TRACKER_OBJECT,
                                  guarded(self, lambda msg: self.on_message(tracking, msg)), latched)
-        self.started: float | None = None     # wall time of the first message
+        self.started: float | None = None     # time.monotonic() of the first message
         if self.duration > 0:
             self.create_timer(0.1, self.check_duration)
         self.get_logger().info(f'recording {len(topics) + 1} topics to {out / name}')
