@@ -242,8 +242,8 @@ def _wall_time(jobs, by, runs) -> list[str]:
         md += [f'The run was split into {len(sessions)} sitting{"s" if len(sessions) > 1 else ""} of '
                '`mtrnn-lang paper` (each resumes the last; a training cut off by the end of a sitting starts again '
                'in the next):', '']
-        md += [f'- {r["started"]}: {r["seconds"] / 60:.0f} min, {r["trained"]} training{"s" if r["trained"] != 1 else ""} '
-               'finished' for r in sessions]
+        md += [f'- {r["started"]}: {r["seconds"] / 60:.0f} min, {r["trained"]} '
+               f'training{"s" if r["trained"] != 1 else ""} finished' for r in sessions]
         md += ['']
     rows = []
     for experiment in paper.START_ORDER:
