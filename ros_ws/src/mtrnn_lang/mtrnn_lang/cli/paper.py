@@ -52,7 +52,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..experiments.paper import Plan, jobs, start_order, write_json
+    from ..experiments.paper import Plan, jobs, start_order, update_weight_distances, write_json
     from ..experiments.report import write_report
 
     plan = Plan.reduced(epochs=args.epochs) if args.quick else Plan.full(args.epochs)
@@ -89,6 +89,7 @@ def run(args) -> int:
             sitting['seconds'] = time.perf_counter() - start
             sitting['trained'] += finished
             write_json(timing_path, timing)
+        update_weight_distances(args.out)     # the report and the summary read them
         runs = timing['runs']
         path = write_report(args.out, plan, all_jobs, results, {
             'total': sum(r['seconds'] for r in runs), 'this_run': runs[-1]['seconds'] if runs else 0.0,

@@ -162,12 +162,10 @@ def machine() -> dict:
     import platform
 
     import torch
-    cpu = platform.processor() or platform.machine()
-    try:
-        cpu = next(x.split(':', 1)[1].strip() for x in Path('/proc/cpuinfo').read_text().splitlines()
-                   if x.startswith('model name'))
-    except (OSError, StopIteration):
-        pass
+
+    from ..learning.kernel import cpu_info
+    name = cpu_info('model name')
+    cpu = name.split(':', 1)[1].strip() if name else platform.processor() or platform.machine()
     gpu = torch.cuda.get_device_name() if torch.cuda.is_available() else None
     return {'cpu': cpu, 'cores': os.cpu_count(), 'torch_threads': torch.get_num_threads(), 'gpu': gpu}
 
@@ -252,7 +250,7 @@ def finished(root: Path, job: Job) -> dict | None:
     if not path.exists():
         return None
     if job.dataset == '3x3' and job.holdout == 'set1' and not (path.parent / WEIGHTS).exists():
-        known = json.loads((root / DISTANCES).read_text()) if (root / DISTANCES).exists() else {}
+        known = weight_distances(root)
         if any(w not in known and (job.removal in ('none', w)) for w in REMOVALS):
             return None
     return json.loads(path.read_text())
@@ -403,8 +401,7 @@ def update_weight_distances(root: Path) -> dict:
     """DIR/weight_distances.json: each 3x3 test-1 removal network's distance to the unmodified one, added as
     soon as both networks' weights are here (the 3x3 trainings start first, so they finish in one sitting);
     distances measured in an earlier sitting are kept. Returns {removed input: distance}."""
-    path = root / DISTANCES
-    known = json.loads(path.read_text()) if path.exists() else {}
+    known = weight_distances(root)
     base = root / 'runs' / 'mtrnn_3x3_set1' / WEIGHTS
     found = {}
     for what in REMOVALS:
@@ -413,5 +410,11 @@ def update_weight_distances(root: Path) -> dict:
             found[what] = weight_distance(np.load(other)['W'], np.load(base)['W'])
     if found:
         known.update(found)
-        write_json(path, known)
+        write_json(root / DISTANCES, known)
     return known
+
+
+def weight_distances(root: Path) -> dict:
+    """DIR/weight_distances.json as measured so far (``update_weight_distances``): {removed input: distance}."""
+    path = root / DISTANCES
+    return json.loads(path.read_text()) if path.exists() else {}

@@ -39,7 +39,7 @@ def summary(root: Path, plan: Plan, jobs: list[Job], results: dict, link: str) -
                          f'{_f(base["held_out"]["motor"]["all"])} with every input, '
                          + ', '.join(f'{_f(gen[w])} without the {w}' for w in paper.REMOVALS) + '. '
                          + _ranking(gen, {w: PAPER_REMOVAL[dataset][w][0][1] for w in paper.REMOVALS}))
-    distances = paper.update_weight_distances(root)
+    distances = paper.weight_distances(root)
     if all(w in distances for w in paper.REMOVALS):
         lines.append('- Weight distances to the unmodified 3x3 network: ' + ', '.join(
             f'{distances[w]:.3g} without the {w}' for w in paper.REMOVALS) + ' (paper: ' + ', '.join(
@@ -226,7 +226,7 @@ def _weights(root, plan, by) -> list[str]:
                   'The paper\'s 2-norm between the weight matrix trained without an input and the one trained with '
                   'everything, same initial weights.')
 
-    distances = paper.update_weight_distances(root)
+    distances = paper.weight_distances(root)
     rows = [[f'without {what}', _f(distances.get(what)), f'{PAPER_WEIGHT_DISTANCE[what]:.4f}']
             for what in paper.REMOVALS]
     return md + _table(['network', 'ours', 'paper'], rows)

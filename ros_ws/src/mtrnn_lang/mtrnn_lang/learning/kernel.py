@@ -32,14 +32,17 @@ def cache_dir() -> Path:
     return Path(os.environ.get('MTRNN_LANG_CACHE') or Path.home() / '.cache' / 'mtrnn_lang')
 
 
-def _cpu_flags() -> str:
+def cpu_info(field: str) -> str | None:
+    """The first /proc/cpuinfo line that starts with ``field`` (e.g. 'flags', 'model name'); None if none."""
     try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('flags'):
-                return line
+        return next((line for line in Path('/proc/cpuinfo').read_text().splitlines() if line.startswith(field)),
+                    None)
     except OSError:
-        pass
-    return platform.processor()
+        return None
+
+
+def _cpu_flags() -> str:
+    return cpu_info('flags') or platform.processor()
 
 
 def build_key() -> str:
