@@ -29,11 +29,12 @@ import hashlib
 import importlib.util
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+
+from .files import write_text_atomically
 
 GENERATOR_VERSION = 4
 LIMIT_MARGIN = 0.05  # rad
@@ -74,11 +75,7 @@ def seated_urdf(visual: str = 'box', cache_dir: Path | None = None) -> Path:
         return out
     cache.mkdir(parents=True, exist_ok=True)
     text = _convert(src, visual)
-    fd, tmp = tempfile.mkstemp(dir=cache, suffix='.tmp')
-    with os.fdopen(fd, 'w') as f:
-        f.write(text)
-    os.replace(tmp, out)  # atomic: a concurrent reader sees the old file or the whole new one
-    return out
+    return write_text_atomically(out, text)   # a concurrent reader sees no file or the whole new one
 
 
 def _convert(src: Path, visual: str) -> str:

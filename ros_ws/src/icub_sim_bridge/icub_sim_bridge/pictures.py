@@ -1,13 +1,13 @@
 """PNG pictures of the scene, written with the standard library (zlib), atomically."""
 from __future__ import annotations
 
-import os
 import struct
-import tempfile
 import zlib
 from pathlib import Path
 
 import numpy as np
+
+from .files import write_bytes_atomically
 
 
 def write_png(path: str | Path, rgb: np.ndarray) -> Path:
@@ -23,14 +23,7 @@ def write_png(path: str | Path, rgb: np.ndarray) -> Path:
 
     png = (b'\x89PNG\r\n\x1a\n' + chunk(b'IHDR', struct.pack('>IIBBBBB', w, h, 8, 2, 0, 0, 0))
            + chunk(b'IDAT', zlib.compress(raw, 6)) + chunk(b'IEND', b''))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
-    with os.fdopen(fd, 'wb') as f:
-        f.write(png)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
-    return path
+    return write_bytes_atomically(path, png)
 
 
 def frame_strip(frames: list[np.ndarray], count: int = 6, gap: int = 4) -> np.ndarray:

@@ -279,14 +279,8 @@ def _bmu(x: np.ndarray, w: np.ndarray, w_sq: np.ndarray) -> np.ndarray:
 
 def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     """Write ``arrays`` to ``path`` atomically (.npz, no pickle)."""
-    import os
-    import tempfile
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp.npz')
-    os.close(fd)
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
+    from icub_sim_bridge.files import write_atomically
+    write_atomically(path, lambda tmp: np.savez(tmp, **arrays))
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:

@@ -15,11 +15,10 @@ bags.message and serialise to the same bytes as the graph's rclpy messages.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from icub_sim_bridge.files import write_text_atomically
 from icub_sim_bridge.names import N_LOCATIONS, STEPS, Key, Node, Topic, sequence_index
 
 from ..language.dictionary import Dictionary
@@ -120,11 +119,7 @@ def write_manifest(out: Path) -> list[dict]:
                      'held': meta.get('held') == 'true', 'criteria_met': json.loads(meta.get('criteria_met', '[]')),
                      'grasp_assist': meta.get('grasp_assist', 'true') == 'true'})
     rows.sort(key=lambda r: (r['index'], r['repeat'], r['hand_over']))
-    fd, tmp = tempfile.mkstemp(dir=out, suffix='.tmp')
-    with os.fdopen(fd, 'w') as f:
-        for row in rows:
-            f.write(json.dumps(row) + '\n')
-    os.replace(tmp, out / MANIFEST)
+    write_text_atomically(out / MANIFEST, ''.join(json.dumps(row) + '\n' for row in rows))
     return rows
 
 

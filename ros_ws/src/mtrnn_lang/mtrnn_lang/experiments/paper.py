@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from icub_sim_bridge.files import write_atomically, write_text_atomically
 from icub_sim_bridge.names import sequence_index
 
 # -- the paper's numbers -------------------------------------------------------------------------
@@ -278,7 +278,7 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
                 continue
             figures.mkdir(exist_ok=True)
             path = figures / f'sequence_{index}_{job.holdout}.png'     # sets share sequences, e.g. 484
-            _atomically(path, lambda tmp, i=i: _trajectory_figure(model, codec, ds, i, tmp,
+            write_atomically(path, lambda tmp, i=i: _trajectory_figure(model, codec, ds, i, tmp,
                                                                   f'held out in {job.holdout}'))
             extra['figures'].append({'sequence': index, 'file': f'{FIGURES}/{path.name}', 'verb': ds.verbs[i],
                                      'noun': ds.nouns[i], 'location': int(ds.locations[i])})
@@ -286,25 +286,12 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
         from . import plots
         cf, cs = context_trajectories(model, codec, ds)
         figures.mkdir(exist_ok=True)
-        _atomically(figures / PCA_FIGURE, lambda tmp: plots.pca_contexts(cf, cs, ds, tmp))
+        write_atomically(figures / PCA_FIGURE, lambda tmp: plots.pca_contexts(cf, cs, ds, tmp))
         extra['claims'] = [{**c, 'held': bool(c['held'])} for c in claims(cf, cs, ds)]
     if job.dataset == '3x3' and job.holdout == 'set1' and hasattr(model, 'mask'):
         masked = (model.W * model.mask).detach().numpy().astype(np.float32)
-        _atomically(out / WEIGHTS, lambda tmp: np.savez_compressed(tmp, W=masked))
+        write_atomically(out / WEIGHTS, lambda tmp: np.savez_compressed(tmp, W=masked))
     return extra
-
-
-def _atomically(path: Path, write) -> None:
-    """``write(tmp)`` to a temporary file beside ``path`` (same suffix), then put it in place: a sitting cut
-    off mid-write leaves the old file or none, never half of one."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix='.tmp-', suffix=path.suffix)
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
 
 
 def _trajectory_figure(model, codec, ds, i, path, note) -> None:
@@ -318,11 +305,7 @@ def _trajectory_figure(model, codec, ds, i, path, note) -> None:
 
 def write_json(path: Path, data) -> None:
     """Atomically: a half-written result never looks finished."""
-    write_text(path, json.dumps(data, indent=1))
-
-
-def write_text(path: Path, text: str) -> None:
-    _atomically(path, lambda tmp: tmp.write_text(text))
+    write_text_atomically(path, json.dumps(data, indent=1))
 
 
 # -- analysis of trained networks ----------------------------------------------------------------

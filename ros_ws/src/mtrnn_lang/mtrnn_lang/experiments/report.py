@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from icub_sim_bridge.files import write_text_atomically
+
 from ..control.physics import VERBS, confusion, tally
 from . import paper
 from .paper import PAPER_REMOVAL, PAPER_RMS, PAPER_SWEEP, PAPER_WEIGHT_DISTANCE, Job, Plan, setting_name
@@ -107,7 +109,7 @@ def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: d
     md += _figures(root, plan, by)
     md += _wall_time(jobs, by, wall.get('runs', []))
     path = root / 'README.md'
-    paper.write_text(path, '\n'.join(md) + '\n')
+    write_text_atomically(path, '\n'.join(md) + '\n')
     return path
 
 

@@ -9,12 +9,12 @@ optimiser state (the demo's shipped file).
 """
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from icub_sim_bridge.files import write_atomically
 
 CHECKPOINT = 'checkpoint.pt'   # the last epoch's state: what --resume continues
 BEST = 'best.pt'               # the network with the lowest validation RMS, when validation was measured
@@ -59,7 +59,7 @@ def ship_checkpoint(src: Path, dst: Path) -> Path:
     state = torch.load(src, map_location='cpu', weights_only=True)
     state['optimizer'] = {}
     dst.parent.mkdir(parents=True, exist_ok=True)
-    _atomic_save(state, dst, mode=0o644)   # a package file: readable by everyone
+    _atomic_save(state, dst)
     return dst
 
 
@@ -70,14 +70,5 @@ def codec_from_arrays(arrays: dict):
     return Codec({m: SOM.from_arrays(arrays, f'{m}/', where='checkpoint') for m in MODALITIES})
 
 
-def _atomic_save(state: dict, path: Path, mode: int | None = None) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix='.tmp')
-    os.close(fd)
-    try:
-        torch.save(state, tmp)
-        if mode is not None:
-            os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _atomic_save(state: dict, path: Path) -> None:
+    write_atomically(path, lambda tmp: torch.save(state, tmp))
