@@ -7,9 +7,14 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools test lint demo bench record train levers docs paper colcon clean
+.PHONY: setup audio-tools speech-model test lint demo bench record train levers docs paper colcon clean
 
-setup: $(STAMP) audio-tools
+setup: $(STAMP) audio-tools speech-model
+
+# The speech recogniser's default acoustic model, adapted to the commands in espeak-ng's voices (about a
+# minute, once: it is cached in ~/.cache/mtrnn_lang); without espeak-ng it is built at first use.
+speech-model: $(STAMP) audio-tools
+	@command -v espeak-ng >/dev/null && $(BIN)/mtrnn-lang adapt-speech >/dev/null || true
 
 # espeak-ng (test and benchmark voices) and sox (microphone capture) are Debian packages:
 # installed when missing and apt is usable (root); otherwise the speech tests say why they skip.

@@ -8,9 +8,10 @@ import wave
 import numpy as np
 import pytest
 
-from mtrnn_lang.bench.speech import noise_clips, speak
+from mtrnn_lang.bench.speech import noise_clips
 from mtrnn_lang.language import dictionary, speech
 from mtrnn_lang.language.command_parser import CommandParser
+from mtrnn_lang.language.voices import speak
 
 needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
                                   reason='espeak-ng not installed: `make setup` installs it as root '
@@ -81,14 +82,18 @@ def test_recognises_spoken_commands(recognizer, text, voice, speed):
 
 @needs_espeak
 def test_grasp_and_lift_too_alike_to_tell_are_refused_rather_than_misheard(recognizer):
-    """espeak-ng's en-us 'grasp' at 175 words/min sounds nearly as much like 'lift' (the acoustic model's view):
-    the command is refused, naming both, instead of performed as either; a lower min_posterior accepts it."""
+    """To pocketsphinx's own model, espeak-ng's en-us 'grasp' at 175 words/min sounds nearly as much like 'lift':
+    the command is refused, naming both, instead of performed as either, and a lower min_posterior accepts it.
+    The model adapted to the commands (the default) tells them apart."""
     audio = speech.to_model_audio(*speak('grasp the spiky', 'en-us', 175))
-    result = recognizer.recognise(audio)
+    bundled = speech.Recognizer(recognizer.dictionary, acoustic='bundled')
+    result = bundled.recognise(audio)
     assert not result.accepted and "'grasp' or 'lift'" in result.reason and 'say it again' in result.reason
-    assert result.noun_posterior >= recognizer.min_posterior > result.verb_posterior > 0.5
-    lenient = speech.Recognizer(recognizer.dictionary, min_posterior=0.5).recognise(audio)
+    assert result.noun_posterior >= bundled.min_posterior > result.verb_posterior > 0.5
+    lenient = speech.Recognizer(recognizer.dictionary, min_posterior=0.5, acoustic='bundled').recognise(audio)
     assert lenient.accepted and lenient.text == 'grasp the spiky', lenient.reason
+    adapted = recognizer.recognise(audio)
+    assert recognizer.acoustic == 'adapted' and adapted.accepted and adapted.text == 'grasp the spiky', adapted.reason
 
 
 @needs_espeak
@@ -151,9 +156,9 @@ def test_stream_splits_into_utterances(recognizer):
 
 
 def test_the_voice_bench_speaks_every_command_per_noise_level_and_mixes_noise_at_its_snr():
-    """bench.speech: each group says all 81 commands once per noise level, in its own voices; in_noise
+    """voices: each group says all 81 commands once per noise level, in its own voices; in_noise
     puts pink noise the given number of dB under the speech's level."""
-    from mtrnn_lang.bench.speech import VOICE_GROUPS, in_noise, spoken_commands
+    from mtrnn_lang.language.voices import VOICE_GROUPS, in_noise, spoken_commands
     said = list(spoken_commands('unseen'))
     assert len(said) == 243 and len({(c['verb'], c['noun'], c['snr']) for c in said}) == 243
     assert said == list(spoken_commands('unseen'))                        # the same utterances every run

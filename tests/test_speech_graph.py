@@ -10,9 +10,9 @@ from std_msgs.msg import String
 from test_speech import write_wav
 
 from icub_sim_bridge.status import status_values
-from mtrnn_lang.bench.speech import speak
 from mtrnn_lang.language import dictionary
 from mtrnn_lang.language.command_parser import CommandParser
+from mtrnn_lang.language.voices import speak
 from mtrnn_lang.nodes.graph_client import spin_until
 from mtrnn_lang.nodes.launch import Graph
 

@@ -45,6 +45,7 @@ setup(
             'paper = mtrnn_lang.cli.paper',
             'docs = mtrnn_lang.cli.docs',
             'levers = mtrnn_lang.cli.levers',
+            'adapt-speech = mtrnn_lang.cli.adapt_speech',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [

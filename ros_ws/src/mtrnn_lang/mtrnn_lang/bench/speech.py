@@ -2,11 +2,10 @@
 from __future__ import annotations
 
 import itertools
-import shutil
-import subprocess
 
 import numpy as np
 
+from ..language.voices import NOISE_SNR_DB, PHRASINGS, RATES, VOICE_GROUPS, in_noise, speak, spoken_commands
 from . import Figure
 
 # Two speaking rates of espeak-ng's US English voice (words per minute).
@@ -17,44 +16,6 @@ NON_COMMANDS = (
     'good morning everybody', 'I would like a cup of tea', 'stop', 'one two three four five',
     'can you hear me', 'bring the newspaper', 'dance with me', 'close the window please',
     'what is your name', 'the quick brown fox jumps over the lazy dog', 'thank you very much')
-
-
-# Voices for `speech.voices_exact` and `speech.wrong_commands`: espeak-ng's English accents, each with voice
-# variants (espeak-ng -v ACCENT+VARIANT), at rates RATES, clean and in noise. The recogniser's settings were
-# chosen on 'tuning' only; the figures are on 'unseen', voices that no choice looked at.
-VOICE_GROUPS = {
-    'tuning': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'), ('', 'm1', 'm3', 'f1', 'f3', 'klatt')),
-    'unseen': (('en-gb', 'en-gb-x-gbclan', 'en-gb-x-gbcwmd', 'en-us-nyc'), ('m2', 'm5', 'm7', 'f2', 'f4', 'klatt3')),
-}
-RATES = (130, 145, 160, 175, 190, 205, 220)   # words per minute
-NOISE_SNR_DB = (None, 20, 10)                 # clean, and pink noise at these signal-to-noise ratios
-PHRASINGS = ('{verb} the {noun}', 'please {verb} the {noun}', '{verb} {noun}')
-
-
-def spoken_commands(group: str, seed: int = 0):
-    """Each 9x9 command once per noise level, in a voice, rate and phrasing drawn for it from ``group``:
-    dicts of text, verb, noun, voice, rate and snr (None: clean)."""
-    from ..language import dictionary
-    d = dictionary.load('9x9')
-    accents, variants = VOICE_GROUPS[group]
-    rng = np.random.default_rng([seed, list(VOICE_GROUPS).index(group)])
-    for snr in NOISE_SNR_DB:
-        for verb, noun in itertools.product(d.verbs, d.nouns):
-            variant = variants[rng.integers(len(variants))]
-            voice = accents[rng.integers(len(accents))] + (f'+{variant}' if variant else '')
-            text = PHRASINGS[rng.integers(len(PHRASINGS))].format(verb=verb, noun=noun)
-            yield dict(text=text, verb=verb, noun=noun, voice=voice, rate=int(RATES[rng.integers(len(RATES))]),
-                       snr=snr)
-
-
-def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:
-    """16 kHz speech with ``pad_s`` of room before and after, in pink noise ``snr_db`` below the speech's
-    level (its frames within 30 dB of the loudest, as the recogniser measures it); None: no noise."""
-    from ..language.speech import RATE, active_level, pink_noise
-    x = np.concatenate([np.zeros(int(pad_s * RATE)), samples.astype(np.float64), np.zeros(int(pad_s * RATE))])
-    if snr_db is not None:
-        x += pink_noise(len(x), np.random.default_rng(seed)) * active_level(samples) * 10 ** (-snr_db / 20)
-    return np.clip(np.round(x), -32768, 32767).astype(np.int16)
 
 
 def heard_commands(recognizer, parser, commands, progress: bool = False) -> list[dict]:
@@ -89,17 +50,6 @@ def tally(results: list[dict]) -> dict:
     for snr in NOISE_SNR_DB:
         out['clean' if snr is None else f'{snr} dB'] = count([r for r in results if r['snr'] == snr])
     return out
-
-
-def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray, int]:
-    """espeak-ng's rendering of ``text``: (int16 samples, rate)."""
-    if shutil.which('espeak-ng') is None:
-        raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
-    wav = subprocess.run(['espeak-ng', '-v', voice, '-s', str(speed), '--stdout', text],
-                         check=True, capture_output=True).stdout
-    # --stdout writes a header with an open-ended length; the data follow the 44-byte header.
-    rate = int.from_bytes(wav[24:28], 'little')
-    return np.frombuffer(wav[44:len(wav) // 2 * 2], '<i2'), rate
 
 
 def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
@@ -157,12 +107,17 @@ def speech_figures() -> list[Figure]:
             false.append(f'{name} -> {result.text!r}')
     voices = ', '.join(f'espeak-ng -v {v} -s {s}' for v, s in VOICES)
     print(f'speech voices: {voices}')
-    unseen = tally(heard_commands(recognizer, parser, spoken_commands('unseen')))
     accents, variants = VOICE_GROUPS['unseen']
     print(f'speech, unseen voices ({", ".join(accents)} with variants {", ".join(variants)}; rates '
           f'{RATES[0]}-{RATES[-1]}; {", ".join(PHRASINGS)}):')
-    for level, c in unseen.items():
-        print(f'  {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, rejected {c["rejected"]}')
+    heard = {}
+    for model in (recognizer.acoustic, 'bundled'):      # the recogniser's model, and pocketsphinx's beside it
+        r = recognizer if model == recognizer.acoustic else Recognizer(d, acoustic=model)
+        heard[model] = tally(heard_commands(r, parser, spoken_commands('unseen')))
+        for level, c in heard[model].items():
+            print(f'  {model} model, {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, '
+                  f'rejected {c["rejected"]}')
+    unseen, bundled = heard[recognizer.acoustic], heard['bundled']['all']
     for m in misses:
         print(f'  missed {m}')
     for f in false:
@@ -176,6 +131,10 @@ def speech_figures() -> list[Figure]:
                    f'{every["wrong"]}/{where}, accepted with the wrong verb or noun'),
             Figure('speech.rejected', 100.0 * every['rejected'] / every['total'], '%', '',
                    f'{every["rejected"]}/{where}, rejected (say it again)'),
+            Figure('speech.voices_exact_bundled', 100.0 * bundled['exact'] / bundled['total'], '%', '',
+                   f'{bundled["exact"]}/{bundled["total"]} of the same utterances with pocketsphinx\'s own model '
+                   f'(acoustic: bundled; {bundled["wrong"]} wrong, {bundled["rejected"]} rejected); the figures '
+                   f'above use acoustic: {recognizer.acoustic}'),
             Figure('speech.command_accuracy', 100.0 * right / total, '%', '>= 95',
                    f'{right}/{total}: the {len(d.verbs)}x{len(d.nouns)} "VERB the NOUN" commands, {voices}; '
                    f'exact = the parser gets the spoken verb and noun'),

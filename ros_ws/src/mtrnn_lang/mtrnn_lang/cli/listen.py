@@ -18,13 +18,18 @@ from pathlib import Path
 
 
 def add_arguments(parser):
+    from ..language.speech import DEFAULT_THRESHOLD, MIN_POSTERIOR
     parser.add_argument('file', nargs='?', type=Path, metavar='FILE.wav',
                         help='PCM WAV, any rate and channel count (default: the microphone)')
     parser.add_argument('--threshold', type=float, default=None,
-                        help='confidence below which nothing is published (default: the speech module\'s 0.5)')
+                        help=f'confidence below which nothing is published (default: {DEFAULT_THRESHOLD})')
     parser.add_argument('--min-posterior', type=float, default=None,
                         help='how sure the verb and the noun must each be against their closest rival, 0-1 '
-                             '(default: the speech module\'s 0.88); lower accepts more and mishears more')
+                             f'(default: {MIN_POSTERIOR}); lower accepts more and mishears more')
+    parser.add_argument('--acoustic', default=None, metavar='MODEL',
+                        help="acoustic model: adapted (the default: pocketsphinx's US English model adapted to "
+                             "the commands), bundled (pocketsphinx's own), or a folder from `mtrnn-lang "
+                             "adapt-speech` (your voice)")
     parser.add_argument('--dictionary', default='9x9', help='dictionary name (default: %(default)s)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
     parser.add_argument('--wait', type=float, default=3.0,
@@ -39,7 +44,8 @@ def run(args) -> int:
 
     recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
                                    speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
-                                   speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior)
+                                   speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior,
+                                   args.acoustic or speech.DEFAULT_ACOUSTIC)
     if args.file is not None:
         try:
             results = [recognizer.recognise_file(args.file)]

@@ -52,19 +52,24 @@ DITHER = 1.0               # LSB, each of the two uniform components of the dith
 FLOOR_RMS = 60.0
 MAX_UNEXPLAINED = 0.4       # fraction of speech frames the grammar may leave to silence
 # confidence = logistic((ratio - CONF_CENTRE) / CONF_SCALE); ratio in log-likelihood units per speech frame
-CONF_CENTRE = -7.0          # chosen on the tuning voices (bench/speech.py VOICE_GROUPS), with the rivals' test
+CONF_CENTRE = -7.0          # chosen on the tuning voices (voices.VOICE_GROUPS), with the rivals' test
 CONF_SCALE = 3.0
 DEFAULT_THRESHOLD = 0.5     # = a grammar path CONF_CENTRE per speech frame from the phone loop's
 # The verb's (noun's) posterior against its closest rival: logistic(margin / POSTERIOR_SCALE), the margin
 # the rival's path score below the command's (the scores ``Recognizer._decode`` returns).
 POSTERIOR_SCALE = 100.0
-# 0.88 = a margin of 200. On the 243 utterances of the tuning voices 127 exact and 13 wrong, against 143
-# and 56 for the recogniser before the rivals' test.
-MIN_POSTERIOR = 0.88
+# 0.95 = a margin of 294. On the 243 utterances of the tuning voices (seed 0: none of them adapted to), with
+# the adapted model: 211 exact and 3 wrong; at 0.88, 217 and 3, but "where is the ball" was heard as "raise
+# the ball" (verb 0.93). With the bundled model at 0.88, 127 exact and 13 wrong, against 143 and 56 before
+# the rivals' test.
+MIN_POSTERIOR = 0.95
 # Every senone scored in every frame (pocketsphinx's compallsen), so that the searches' scores compare: on
 # the tuning voices 127 exact and 13 wrong with it (CONF_CENTRE -7), 128 and 21 without (at its -3.5). Each
 # search takes about 4x longer.
 ALL_SENONES = True
+# The acoustic model (``acoustic.model_dir``): 'adapted' (the bundled model adapted to the tuning voices),
+# 'bundled' (pocketsphinx's own), or a folder made by `mtrnn-lang adapt-speech`.
+DEFAULT_ACOUSTIC = 'adapted'
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
 SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
 # The phone set of the bundled model (CMUdict's 39 phones); the phone loop uses one pseudo-word per phone.
@@ -277,8 +282,10 @@ class Recognizer:
     """Recognises one utterance at a time against the dictionary's grammar."""
 
     def __init__(self, dictionary: Dictionary, threshold: float = DEFAULT_THRESHOLD,
-                 min_posterior: float = MIN_POSTERIOR):
+                 min_posterior: float = MIN_POSTERIOR, acoustic: str | Path = DEFAULT_ACOUSTIC):
         import pocketsphinx
+
+        from .acoustic import model_dir
 
         self.dictionary = dictionary
         self.threshold = threshold
@@ -292,7 +299,9 @@ class Recognizer:
         # search, so the path scores of the rivals and the phone loop compare; scoring only the active ones, a
         # smaller grammar's best path could outscore the full grammar's.
         self.decoder = pocketsphinx.Decoder(lm=None, bestpath=False, topn=16, compallsen=ALL_SENONES,
-                                            loglevel='FATAL', logfn=os.devnull)
+                                            loglevel='FATAL', logfn=os.devnull,
+                                            hmm=str(model_dir(acoustic)))
+        self.acoustic = acoustic
         known = _cmudict()
         extra = [(w, pronunciation(w)) for phrase in dictionary.vocabulary() for w in phrase.split()
                  if w not in known]

@@ -49,7 +49,9 @@ class SpeechNode(Node):
         sure = float(declare(self, 'min_posterior', speech.MIN_POSTERIOR,
                              'publish only commands whose verb and noun each beat their closest rival this surely',
                              read_only=True, low=0.0, high=1.0))
-        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold, sure)
+        model = declare(self, 'acoustic_model', speech.DEFAULT_ACOUSTIC, "adapted (pocketsphinx's model adapted to "
+                        "the commands), bundled, or a folder from `mtrnn-lang adapt-speech`", read_only=True)
+        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold, sure, model)
         self.command_pub = self.create_publisher(String, Topic.COMMAND, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
         self.create_subscription(String, '~/wav', guarded(self, lambda msg: self.recognise_file(msg.data),

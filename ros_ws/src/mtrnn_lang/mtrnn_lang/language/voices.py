@@ -1,0 +1,64 @@
+"""Synthetic voices: the commands spoken by espeak-ng (a Debian package) in many accents, variants, rates and
+noise levels, for the speech bench, the tests and the acoustic model's adaptation (``acoustic``)."""
+from __future__ import annotations
+
+import itertools
+import shutil
+import subprocess
+
+import numpy as np
+
+# Voices for `speech.voices_exact` and `speech.wrong_commands`: espeak-ng's English accents, each with voice
+# variants (espeak-ng -v ACCENT+VARIANT), at rates RATES, clean and in noise. The recogniser's settings were
+# chosen on 'tuning' only; the figures are on 'unseen', voices that no choice looked at.
+VOICE_GROUPS = {
+    'tuning': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'), ('', 'm1', 'm3', 'f1', 'f3', 'klatt')),
+    'unseen': (('en-gb', 'en-gb-x-gbclan', 'en-gb-x-gbcwmd', 'en-us-nyc'), ('m2', 'm5', 'm7', 'f2', 'f4', 'klatt3')),
+}
+RATES = (130, 145, 160, 175, 190, 205, 220)   # words per minute
+NOISE_SNR_DB = (None, 20, 10)                 # clean, and pink noise at these signal-to-noise ratios
+PHRASINGS = ('{verb} the {noun}', 'please {verb} the {noun}', '{verb} {noun}')
+
+
+def spoken_commands(group: str, seed: int = 0):
+    """Each 9x9 command once per noise level, in a voice, rate and phrasing drawn for it from ``group``:
+    dicts of text, verb, noun, voice, rate and snr (None: clean)."""
+    from . import dictionary
+    d = dictionary.load('9x9')
+    accents, variants = VOICE_GROUPS[group]
+    rng = np.random.default_rng([seed, list(VOICE_GROUPS).index(group)])
+    for snr in NOISE_SNR_DB:
+        for verb, noun in itertools.product(d.verbs, d.nouns):
+            variant = variants[rng.integers(len(variants))]
+            voice = accents[rng.integers(len(accents))] + (f'+{variant}' if variant else '')
+            text = PHRASINGS[rng.integers(len(PHRASINGS))].format(verb=verb, noun=noun)
+            yield dict(text=text, verb=verb, noun=noun, voice=voice, rate=int(RATES[rng.integers(len(RATES))]),
+                       snr=snr)
+
+
+def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:
+    """16 kHz speech with ``pad_s`` of room before and after, in pink noise ``snr_db`` below the speech's
+    level (its frames within 30 dB of the loudest, as the recogniser measures it); None: no noise."""
+    from .speech import RATE, active_level, pink_noise
+    x = np.concatenate([np.zeros(int(pad_s * RATE)), samples.astype(np.float64), np.zeros(int(pad_s * RATE))])
+    if snr_db is not None:
+        x += pink_noise(len(x), np.random.default_rng(seed)) * active_level(samples) * 10 ** (-snr_db / 20)
+    return np.clip(np.round(x), -32768, 32767).astype(np.int16)
+
+
+def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray, int]:
+    """espeak-ng's rendering of ``text``: (int16 samples, rate)."""
+    if shutil.which('espeak-ng') is None:
+        raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
+    wav = subprocess.run(['espeak-ng', '-v', voice, '-s', str(speed), '--stdout', text],
+                         check=True, capture_output=True).stdout
+    # --stdout writes a header with an open-ended length; the data follow the 44-byte header.
+    rate = int.from_bytes(wav[24:28], 'little')
+    return np.frombuffer(wav[44:len(wav) // 2 * 2], '<i2'), rate
+
+
+def espeak_version() -> str:
+    """espeak-ng's version line ('' when it is not installed): what the synthetic voices depend on."""
+    if shutil.which('espeak-ng') is None:
+        return ''
+    return subprocess.run(['espeak-ng', '--version'], capture_output=True, text=True).stdout.strip()
