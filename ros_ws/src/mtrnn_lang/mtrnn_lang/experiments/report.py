@@ -242,8 +242,9 @@ def _wall_time(jobs, by, runs) -> list[str]:
     sessions = [r for r in runs if r.get('trained')]
     if sessions:
         md += [f'The run was split into {len(sessions)} sitting{"s" if len(sessions) > 1 else ""} of '
-               '`mtrnn-lang paper` (each resumes the last; a training cut off by the end of a sitting starts again '
-               'in the next):', '']
+               '`mtrnn-lang paper` (each resumes the last: a training cut off by the end of a sitting continues '
+               'from its last checkpoint where the folder was kept, and starts again on a fresh checkout, since '
+               'checkpoints stay out of git):', '']
         md += [f'- {r["started"]}: {r["seconds"] / 60:.0f} min, {r["trained"]} '
                f'training{"s" if r["trained"] != 1 else ""} finished' for r in sessions]
         md += ['']

@@ -84,14 +84,14 @@ def _recipe_digest() -> str:
     return h.hexdigest()[:16]
 
 
-def synthetic_recordings(seeds: Iterable[int], progress: bool = False):
+def synthetic_recordings(seeds: Iterable[int], progress: bool = False, group: str = 'tuning'):
     """(16 kHz int16 audio, words) of the 9x9 commands in the tuning voices (``voices``), one draw
     of voice, rate, phrasing and noise per seed and command."""
     from tqdm import tqdm
 
     from .speech import to_model_audio
     from .voices import in_noise, speak, spoken_commands
-    todo = [(seed, k, c) for seed in seeds for k, c in enumerate(spoken_commands('tuning', seed=seed))]
+    todo = [(seed, k, c) for seed in seeds for k, c in enumerate(spoken_commands(group, seed=seed))]
     for seed, k, c in tqdm(todo, unit='utterance', desc='speaking', disable=not progress, dynamic_ncols=True):
         audio = to_model_audio(*speak(c['text'], c['voice'], c['rate']))
         yield in_noise(audio, c['snr'], seed=1000 * seed + k), c['text']
