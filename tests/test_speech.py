@@ -164,6 +164,11 @@ def test_the_voice_bench_speaks_every_command_per_noise_level_and_mixes_noise_at
     assert said == list(spoken_commands('unseen'))                        # the same utterances every run
     accents = {c['voice'].split('+')[0] for c in said}
     assert accents <= set(VOICE_GROUPS['unseen'][0]) and not accents & set(VOICE_GROUPS['tuning'][0])
+    for group, (other_accents, other_variants) in VOICE_GROUPS.items():   # nothing chosen or adapted on them
+        if group != 'unseen':
+            assert not set(other_accents) & set(VOICE_GROUPS['unseen'][0]), group
+            assert not set(other_variants) & set(VOICE_GROUPS['unseen'][1]), group
+    assert not set(VOICE_GROUPS['validation'][1]) & set(VOICE_GROUPS['adaptation'][1])
     tone = (np.sin(np.arange(16000) * 0.05) * 8000).astype(np.int16)
     noisy = in_noise(tone, 10, pad_s=0.0).astype(float)
     snr = 10 * np.log10((tone.astype(float) ** 2).mean() / ((noisy - tone) ** 2).mean())

@@ -32,6 +32,9 @@ RECIPE_VERSION = 1
 # is the draw the recogniser's settings are measured on, so the model is measured on utterances it never heard.
 # There, with the rest at their defaults, the grammar's best command was right for 72 of 100 utterances with the
 # bundled model and 93 with seeds 1-2 (MLLR instead of MAP: 72); over all 243, 230 with seeds 1-2, 234 with 1-4.
+# On new speakers of the same accents (voices.VOICE_GROUPS['validation'], recogniser defaults): 207 exact and 4
+# wrong; adapted to group 'adaptation' instead (the tuning six and ten more speakers), 212 and 3: within the
+# spread, not adopted.
 ADAPTATION_SEEDS = (1, 2, 3, 4)
 MODEL_FILES = ('mdef', 'means', 'variances', 'sendump', 'transition_matrices', 'feat.params', 'noisedict')
 LOG_BASE = 1.0001           # pocketsphinx's log base; the sendump holds -log(weight) >> SENSCR_SHIFT bits

@@ -14,11 +14,15 @@ import numpy as np
 VOICE_GROUPS = {
     'tuning': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'), ('', 'm1', 'm3', 'f1', 'f3', 'klatt')),
     'unseen': (('en-gb', 'en-gb-x-gbclan', 'en-gb-x-gbcwmd', 'en-us-nyc'), ('m2', 'm5', 'm7', 'f2', 'f4', 'klatt3')),
-    # What the acoustic model adapts to (``acoustic``): the tuning accents with more speakers, none of them unseen.
+    # Speakers of the tuning accents in neither of the other groups nor 'adaptation': the acoustic model's
+    # adaptation data are chosen on them.
+    'validation': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'),
+                   ('m4', 'm6', 'f5', 'klatt2', 'klatt4', 'adam', 'john', 'linda')),
+    # More speakers of the tuning accents, for adapting the acoustic model to (``acoustic``; measured on
+    # 'validation', not adopted: the default adapts to 'tuning').
     'adaptation': (('en-us', 'en-gb-x-rp', 'en-029', 'en-gb-scotland'),
-                   ('', 'm1', 'm3', 'f1', 'f3', 'klatt', 'm4', 'm6', 'm8', 'f5', 'klatt2', 'klatt4', 'klatt5',
-                    'klatt6', 'adam', 'john', 'linda', 'paul', 'robert', 'steph', 'edward', 'david', 'belinda',
-                    'quincy')),
+                   ('', 'm1', 'm3', 'f1', 'f3', 'klatt', 'm8', 'klatt5', 'klatt6', 'paul', 'robert', 'steph',
+                    'edward', 'david', 'belinda', 'quincy')),
 }
 RATES = (130, 145, 160, 175, 190, 205, 220)   # words per minute
 NOISE_SNR_DB = (None, 20, 10)                 # clean, and pink noise at these signal-to-noise ratios
