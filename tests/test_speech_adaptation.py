@@ -69,3 +69,10 @@ def test_recordings_without_their_words_or_unknown_words_say_what_to_do(tmp_path
         speech.Recognizer(dictionary.load('9x9'), acoustic=tmp_path)
     assert adapt_speech.run(options(adapt_speech, folder=tmp_path)) == 2
     assert '--out' in capsys.readouterr().err
+
+
+def test_without_espeak_the_default_model_says_how_to_get_it_or_what_to_use_instead(tmp_path, monkeypatch):
+    monkeypatch.setattr(acoustic.shutil, 'which', lambda name: None)
+    with pytest.raises(acoustic.AdaptationError, match='make setup.*bundled'):
+        acoustic.default_adapted(cache_dir=tmp_path)
+    assert not list(tmp_path.iterdir())

@@ -72,6 +72,10 @@ def default_adapted(cache_dir: Path | None = None, progress: bool = False) -> Pa
     out = cache / f'acoustic_adapted_{_recipe_digest()}'
     if (out / 'sendump').is_file():
         return out
+    if shutil.which('espeak-ng') is None:
+        raise AdaptationError('the adapted acoustic model is built from espeak-ng\'s voices, and espeak-ng is not '
+                              'installed: `make setup` installs it (apt-get install espeak-ng), or use the bundled '
+                              'model (--acoustic bundled, the speech node\'s acoustic_model: bundled)')
     adapt(synthetic_recordings(ADAPTATION_SEEDS, progress), out)
     for old in cache.glob('acoustic_adapted_*'):      # built by an older recipe: 10 MB each, never used again
         if old != out:
