@@ -12,9 +12,10 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 setup: $(STAMP) audio-tools speech-model
 
 # The speech recogniser's default acoustic model, adapted to the commands in espeak-ng's voices (about a
-# minute, once: it is cached in ~/.cache/mtrnn_lang); without espeak-ng it is built at first use.
+# minute, once: it is cached in ~/.cache/mtrnn_lang). It needs espeak-ng; without it, use the bundled model.
 speech-model: $(STAMP) audio-tools
-	@command -v espeak-ng >/dev/null && $(BIN)/mtrnn-lang adapt-speech >/dev/null || true
+	@if command -v espeak-ng >/dev/null; then $(BIN)/mtrnn-lang adapt-speech >/dev/null; \
+	  else echo 'warning: no espeak-ng, so no adapted speech model (--acoustic bundled still works)'; fi
 
 # espeak-ng (test and benchmark voices) and sox (microphone capture) are Debian packages:
 # installed when missing and apt is usable (root); otherwise the speech tests say why they skip.

@@ -5,6 +5,7 @@ Audio is spoken by espeak-ng; `make setup` installs it (Debian package, as root)
 """
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,9 +21,10 @@ needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
 def test_the_bundled_mixture_weights_survive_sphinxtrains_round_trip(tmp_path):
     """sendump (pocketsphinx's 8-bit weights) -> SphinxTrain's float mixture_weights -> mk_s2sendump ->
     the same weights: the conversion adaptation starts from reads the format as pocketsphinx does."""
+    stored = acoustic.read_sendump(acoustic.bundled() / 'sendump', normalised=False)
+    assert stored.shape == (5126, 3, 128)      # each senone's weights over a stream's Gaussians: a distribution
+    assert 0.85 < stored.sum(axis=-1).min() and stored.sum(axis=-1).max() <= 1.0 + 1e-9
     weights = acoustic.read_sendump(acoustic.bundled() / 'sendump')
-    assert weights.shape == (5126, 3, 128)
-    assert np.allclose(weights.sum(axis=-1), 1.0)
     acoustic.write_mixture_weights(weights, tmp_path / 'mixture_weights')
     acoustic.text_mdef(acoustic.bundled() / 'mdef', tmp_path / 'mdef')
     assert (tmp_path / 'mdef').read_text().startswith('0.3\n42 n_base\n')
@@ -60,15 +62,23 @@ def test_recordings_without_their_words_or_unknown_words_say_what_to_do(tmp_path
     (tmp_path / 'a.wav').write_bytes(b'')
     with pytest.raises(acoustic.AdaptationError, match='a.txt'):
         list(acoustic.recordings_in(tmp_path))
+    with pytest.raises(acoustic.AdaptationError, match='no such folder'):
+        list(acoustic.recordings_in(tmp_path / 'elsewhere'))
+    (tmp_path / 'empty').mkdir()
     with pytest.raises(acoustic.AdaptationError, match='no .wav'):
-        list(acoustic.recordings_in(tmp_path / 'a.txt'))
+        list(acoustic.recordings_in(tmp_path / 'empty'))
     with pytest.raises(acoustic.AdaptationError, match='no pronunciation'):
         acoustic.adapt([(np.zeros(16000, np.int16) + 100, 'lift the qzxv')], tmp_path / 'model')
     assert not (tmp_path / 'model').exists()
+    with pytest.raises(acoustic.AdaptationError, match='exists'):         # never over a folder that is there
+        acoustic.adapt([(np.zeros(16000, np.int16) + 100, 'lift the ball')], tmp_path / 'empty')
+    assert (tmp_path / 'empty').is_dir()
     with pytest.raises(acoustic.AdaptationError, match='adapt-speech'):
         speech.Recognizer(dictionary.load('9x9'), acoustic=tmp_path)
     assert adapt_speech.run(options(adapt_speech, folder=tmp_path)) == 2
     assert '--out' in capsys.readouterr().err
+    assert adapt_speech.run(options(adapt_speech, folder=tmp_path, out=Path('adapted'))) == 2
+    assert 'adapted' in capsys.readouterr().err                           # the name of the default model
 
 
 def test_without_espeak_the_default_model_says_how_to_get_it_or_what_to_use_instead(tmp_path, monkeypatch):

@@ -1,4 +1,4 @@
-"""Files written atomically: a reader, or a run cut off mid-write, sees the old file or the whole new one."""
+"""Files written atomically: a reader, or a run killed mid-write, sees the old file or the whole new one."""
 from __future__ import annotations
 
 import os
@@ -7,10 +7,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 
-def write_atomically(path: str | Path, write: Callable[[Path], object], mode: int = 0o644) -> Path:
-    """``write(tmp)`` to a temporary file beside ``path`` (same suffix, so writers that add one, such as
-    numpy's .npz, keep it), then rename it over ``path``; the folder is made if missing. On any error the
-    temporary file is removed and ``path`` is left as it was."""
+def write_atomically(path: str | Path, write: Callable[[Path], object], mode: int | None = None) -> Path:
+    """``write(tmp)`` to a temporary file beside ``path``, then rename it over ``path``; the folder is made if
+    missing. On any error the temporary file is removed and ``path`` is left as it was. ``mode`` defaults to
+    what a plain ``open`` would give (0666 less the umask), not mkstemp's 0600.
+
+    ``tmp`` ends in ``path``'s suffix, but a writer that adds one to a name without it (``np.savez`` adds .npz)
+    must be given an open file instead: ``write_atomically(p, lambda tmp: np.savez(open(tmp, 'wb'), ...))``,
+    or ``save_npz``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, name = tempfile.mkstemp(dir=path.parent, prefix='.tmp-', suffix=path.suffix)
@@ -18,7 +22,7 @@ def write_atomically(path: str | Path, write: Callable[[Path], object], mode: in
     tmp = Path(name)
     try:
         write(tmp)
-        os.chmod(tmp, mode)     # mkstemp makes it 0600; a plain open() would not
+        os.chmod(tmp, _default_mode() if mode is None else mode)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
@@ -31,3 +35,14 @@ def write_text_atomically(path: str | Path, text: str) -> Path:
 
 def write_bytes_atomically(path: str | Path, data: bytes) -> Path:
     return write_atomically(path, lambda tmp: tmp.write_bytes(data))
+
+
+def _default_mode() -> int:
+    """0666 less this process's umask, read without setting it (os.umask would, for every thread at once)."""
+    try:
+        for line in Path('/proc/self/status').read_text().splitlines():
+            if line.startswith('Umask:'):
+                return 0o666 & ~int(line.split()[1], 8)
+    except OSError:
+        pass
+    return 0o644

@@ -20,9 +20,12 @@ def test_a_failed_write_leaves_the_old_file_and_no_temporary(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ['result.json']
 
 
-def test_the_new_file_is_readable_by_all_in_a_new_folder_and_keeps_its_suffix(tmp_path):
-    path = tmp_path / 'codec' / 'som.npz'     # numpy adds .npz to a name without it
+def test_the_new_file_has_a_plain_files_mode_in_a_new_folder_and_keeps_its_suffix(tmp_path):
+    path = tmp_path / 'codec' / 'som.npz'
     write_atomically(path, lambda tmp: np.savez(tmp, w=np.arange(3)))
     assert sorted(p.name for p in path.parent.iterdir()) == ['som.npz']
     assert np.load(path)['w'].tolist() == [0, 1, 2]
-    assert stat.S_IMODE(path.stat().st_mode) == 0o644
+    plain = tmp_path / 'plain'
+    plain.write_text('')                                  # what open() gives under this umask
+    assert stat.S_IMODE(path.stat().st_mode) == stat.S_IMODE(plain.stat().st_mode)
+

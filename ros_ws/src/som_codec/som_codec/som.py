@@ -280,7 +280,11 @@ def _bmu(x: np.ndarray, w: np.ndarray, w_sq: np.ndarray) -> np.ndarray:
 def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     """Write ``arrays`` to ``path`` atomically (.npz, no pickle)."""
     from icub_sim_bridge.files import write_atomically
-    write_atomically(path, lambda tmp: np.savez(tmp, **arrays))
+
+    def write(tmp):
+        with open(tmp, 'wb') as f:        # a file, so numpy adds no .npz to a name without it
+            np.savez(f, **arrays)
+    write_atomically(path, write)
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:

@@ -119,3 +119,11 @@ def test_codec_groups_and_round_trip(tmp_path):
     codec.save(tmp_path / 'codec.npz')
     back = Codec.load(tmp_path / 'codec.npz')
     np.testing.assert_array_equal(back.encode(steps[0]), code)
+
+
+def test_an_npz_saved_under_a_name_without_its_suffix_is_whole(tmp_path):
+    """np.savez adds .npz to a path without it; save_npz gives it a file, so 'codec' is the archive itself."""
+    from som_codec.som import FORMAT_VERSION, load_npz
+    save_npz(tmp_path / 'codec', {'format_version': np.array(FORMAT_VERSION), 'w': np.arange(4)})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['codec']
+    assert load_npz(tmp_path / 'codec')['w'].tolist() == [0, 1, 2, 3]

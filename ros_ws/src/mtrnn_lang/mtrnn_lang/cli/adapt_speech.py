@@ -26,7 +26,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..language import acoustic
+    from ..language import acoustic, speech
     try:
         if args.folder is None:
             print(acoustic.default_adapted(progress=sys.stderr.isatty()))
@@ -34,12 +34,13 @@ def run(args) -> int:
         if args.out is None:
             print('error: give --out DIR, the folder for the adapted model', file=sys.stderr)
             return 2
-        if args.out.exists():
-            print(f'error: {args.out} exists; choose a new folder', file=sys.stderr)
+        if str(args.out) in acoustic.NAMED:
+            print(f'error: {args.out} names a model the recogniser knows (--acoustic {args.out}); choose another '
+                  f'folder name', file=sys.stderr)
             return 2
         recordings = list(acoustic.recordings_in(args.folder))
-        model = acoustic.adapt(recordings, args.out, log=lambda m: print(m, file=sys.stderr))
-    except acoustic.AdaptationError as exc:
+        model = acoustic.adapt(recordings, args.out, log=lambda m: print(m, file=sys.stderr)).resolve()
+    except (acoustic.AdaptationError, speech.AudioError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     print(f'{model}: the bundled model adapted to {len(recordings)} recordings; '

@@ -40,12 +40,16 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..language import dictionary, speech
+    from ..language import acoustic, dictionary, speech
 
-    recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
-                                   speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
-                                   speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior,
-                                   args.acoustic or speech.DEFAULT_ACOUSTIC)
+    try:
+        recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
+                                       speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
+                                       speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior,
+                                       args.acoustic or speech.DEFAULT_ACOUSTIC)
+    except acoustic.AdaptationError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     if args.file is not None:
         try:
             results = [recognizer.recognise_file(args.file)]

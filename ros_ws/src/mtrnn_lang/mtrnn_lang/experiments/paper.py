@@ -290,8 +290,15 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
         extra['claims'] = [{**c, 'held': bool(c['held'])} for c in claims(cf, cs, ds)]
     if job.dataset == '3x3' and job.holdout == 'set1' and hasattr(model, 'mask'):
         masked = (model.W * model.mask).detach().numpy().astype(np.float32)
-        write_atomically(out / WEIGHTS, lambda tmp: np.savez_compressed(tmp, W=masked))
+        write_atomically(out / WEIGHTS, lambda tmp: tmp.write_bytes(_npz_bytes(W=masked)))
     return extra
+
+
+def _npz_bytes(**arrays) -> bytes:
+    import io
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, **arrays)
+    return buffer.getvalue()
 
 
 def _trajectory_figure(model, codec, ds, i, path, note) -> None:

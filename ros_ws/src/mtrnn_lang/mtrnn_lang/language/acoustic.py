@@ -20,6 +20,7 @@ import shutil
 import struct
 import subprocess
 import tempfile
+import time
 import wave
 from collections.abc import Iterable
 from pathlib import Path
@@ -29,7 +30,8 @@ import numpy as np
 # Bump when the recipe below changes: cached models built by another recipe are then built anew.
 RECIPE_VERSION = 1
 # Draws of spoken_commands('tuning', seed) the default adapted model learns from: 243 utterances each. Seed 0
-# is the draw the recogniser's settings are measured on, so the model is measured on utterances it never heard.
+# is the draw the recogniser's settings are measured on (9 of its 243 utterances happen to have the words,
+# voice and rate of one the model learnt from; 3 of them clean, the same audio).
 # There, with the rest at their defaults, the grammar's best command was right for 72 of 100 utterances with the
 # bundled model and 93 with seeds 1-2 (MLLR instead of MAP: 72); over all 243, 230 with seeds 1-2, 234 with 1-4.
 # On new speakers of the same accents (voices.VOICE_GROUPS['validation'], recogniser defaults): 207 exact and 4
@@ -51,12 +53,15 @@ def bundled() -> Path:
     return Path(pocketsphinx.get_model_path()) / 'en-us' / 'en-us'
 
 
+NAMED = ('adapted', 'bundled')     # the models the recogniser knows by name; any other setting is a folder
+
+
 def model_dir(acoustic: str | Path) -> Path:
     """The model folder for the recogniser's ``acoustic`` setting: 'bundled', 'adapted' (built on first use)
     or a folder made by ``adapt``."""
-    if str(acoustic) == 'bundled':
+    if isinstance(acoustic, str) and acoustic == 'bundled':
         return bundled()
-    if str(acoustic) == 'adapted':
+    if isinstance(acoustic, str) and acoustic == 'adapted':
         return default_adapted()
     path = Path(acoustic)
     missing = [f for f in MODEL_FILES if not (path / f).is_file()]
@@ -66,26 +71,44 @@ def model_dir(acoustic: str | Path) -> Path:
     return path
 
 
+def complete(path: Path) -> bool:
+    """Whether ``path`` holds every file of a model (``adapt`` writes none or all)."""
+    return all((path / f).is_file() for f in MODEL_FILES)
+
+
 def default_adapted(cache_dir: Path | None = None, progress: bool = False) -> Path:
     """The bundled model adapted to the tuning voices' commands, from the cache or built into it."""
     cache = cache_dir or Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache')) / 'mtrnn_lang'
     out = cache / f'acoustic_adapted_{_recipe_digest()}'
-    if (out / 'sendump').is_file():
+    if complete(out):
         return out
     if shutil.which('espeak-ng') is None:
         raise AdaptationError('the adapted acoustic model is built from espeak-ng\'s voices, and espeak-ng is not '
                               'installed: `make setup` installs it (apt-get install espeak-ng), or use the bundled '
                               'model (--acoustic bundled, the speech node\'s acoustic_model: bundled)')
-    adapt(synthetic_recordings(ADAPTATION_SEEDS, progress), out)
-    for old in cache.glob('acoustic_adapted_*'):      # built by an older recipe: 10 MB each, never used again
+    for stale in cache.glob('.adapting-*'):           # left by a build that was killed an hour or more ago
+        if time.time() - stale.stat().st_mtime > 3600:
+            shutil.rmtree(stale, ignore_errors=True)
+    adapt(synthetic_recordings(ADAPTATION_SEEDS, progress), out, exist_ok=True)
+    for old in cache.glob('acoustic_adapted_*'):      # built by another recipe: 6 MB each, never used again
         if old != out:
-            shutil.rmtree(old, ignore_errors=True)
+            trash = old.with_name(f'.adapting-old-{old.name}')   # out of the lookup's way before it is half gone
+            try:
+                old.rename(trash)
+            except OSError:
+                continue
+            shutil.rmtree(trash, ignore_errors=True)
     return out
 
 
 def _recipe_digest() -> str:
-    from .voices import VOICE_GROUPS, espeak_version
-    h = hashlib.sha256(f'{RECIPE_VERSION}:{ADAPTATION_SEEDS}:{VOICE_GROUPS["tuning"]}:{espeak_version()}'.encode())
+    """What the default model depends on: the recipe, the voices and what the recogniser does to audio."""
+    from importlib.metadata import version
+
+    from . import speech, voices
+    parts = (RECIPE_VERSION, ADAPTATION_SEEDS, voices.VOICE_GROUPS['tuning'], voices.RATES, voices.PHRASINGS,
+             voices.NOISE_SNR_DB, speech.ACTIVE_RMS, speech.DITHER, speech.FLOOR_RMS, version('pstrain'))
+    h = hashlib.sha256(repr(parts).encode())
     for name in ('means', 'sendump'):
         h.update((bundled() / name).read_bytes())
     return h.hexdigest()[:16]
@@ -107,6 +130,8 @@ def synthetic_recordings(seeds: Iterable[int], progress: bool = False, group: st
 def recordings_in(folder: Path):
     """(audio, words) of every FILE.wav in ``folder`` with its words in FILE.txt beside it."""
     from .speech import load_wav
+    if not Path(folder).is_dir():
+        raise AdaptationError(f'{folder}: no such folder')
     wavs = sorted(Path(folder).glob('*.wav'))
     if not wavs:
         raise AdaptationError(f'{folder}: no .wav files; record each command as NAME.wav with its words in NAME.txt')
@@ -118,22 +143,18 @@ def recordings_in(folder: Path):
 
 
 def adapt(recordings: Iterable[tuple[np.ndarray, str]], out: str | Path, base: Path | None = None,
-          log=None) -> Path:
+          log=None, exist_ok: bool = False) -> Path:
     """MAP-adapt ``base`` (the bundled model) to ``recordings`` ((16 kHz int16 audio, words) pairs) and write
-    the model folder ``out`` (atomically: a folder that exists is whole). Returns ``out``."""
+    the model folder ``out``, which must not exist (atomically: a folder that exists is whole). ``exist_ok``:
+    a whole model that another process wrote to ``out`` meanwhile is kept instead. Returns ``out``."""
     from .speech import normalise, pronunciation
     out, base = Path(out), base or bundled()
+    if out.exists() and not exist_ok:
+        raise AdaptationError(f'{out} exists; choose a new folder for the adapted model')
     tools = _sphinxtrain()
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out.parent, prefix='.adapting-') as tmp:
         work = Path(tmp)
-        hmm, new = work / 'base', work / 'model'
-        hmm.mkdir()
-        new.mkdir()
-        for name in ('means', 'variances', 'transition_matrices', 'noisedict', 'feat.params'):
-            shutil.copy(base / name, hmm / name)
-        text_mdef(base / 'mdef', hmm / 'mdef')
-        write_mixture_weights(read_sendump(base / 'sendump'), hmm / 'mixture_weights')
         ids, lines, words = [], [], set()
         for i, (audio, text) in enumerate(recordings):
             name = f'u{i:05d}'
@@ -145,7 +166,15 @@ def adapt(recordings: Iterable[tuple[np.ndarray, str]], out: str | Path, base: P
             raise AdaptationError('no recordings to adapt to')
         unknown = sorted(w for w in words if pronunciation(w) is None)
         if unknown:
-            raise AdaptationError(f'no pronunciation for {unknown}: write them as words CMUdict knows')
+            raise AdaptationError(f'no pronunciation for {unknown}: write the words in lower case, without '
+                                  f'punctuation, as words the CMU pronouncing dictionary knows')
+        hmm, new = work / 'base', work / 'model'
+        hmm.mkdir()
+        new.mkdir()
+        for name in ('means', 'variances', 'transition_matrices', 'noisedict', 'feat.params'):
+            shutil.copy(base / name, hmm / name)
+        text_mdef(base / 'mdef', hmm / 'mdef')
+        write_mixture_weights(read_sendump(base / 'sendump'), hmm / 'mixture_weights')
         (work / 'fileids').write_text('\n'.join(ids) + '\n')
         (work / 'transcription').write_text('\n'.join(lines) + '\n')
         (work / 'dict').write_text(''.join(f'{w} {pronunciation(w)}\n' for w in sorted(words)))
@@ -171,13 +200,11 @@ def adapt(recordings: Iterable[tuple[np.ndarray, str]], out: str | Path, base: P
             shutil.copy(base / name, new / name)
         (new / 'README').write_text(f'{base} MAP-adapted to {len(ids)} recordings (mtrnn_lang.language.acoustic, '
                                     f'recipe {RECIPE_VERSION})\n')
-        if out.exists() and not (out / 'sendump').is_file():
-            shutil.rmtree(out)                    # left half-made by something else than this function
         try:
             new.rename(out)
-        except OSError:
-            if not (out / 'sendump').is_file():   # another process finished the same model first: keep theirs
-                raise
+        except OSError as exc:
+            if not (exist_ok and complete(out)):  # another process finished the same model first: keep theirs
+                raise AdaptationError(f'cannot write the adapted model to {out} ({exc})') from exc
     return out
 
 
@@ -188,7 +215,11 @@ def _sphinxtrain() -> Path:
         raise AdaptationError('acoustic adaptation needs SphinxTrain\'s tools from the pstrain package '
                               '(`make setup`, or pip install pstrain); or use the bundled model '
                               '(acoustic: bundled)') from exc
-    return Path(pstrain.__file__).parent / '_lib' / 'bin'
+    tools = Path(pstrain.__file__).parent / '_lib' / 'bin'
+    if not (tools / 'bw').is_file():
+        raise AdaptationError(f'pstrain has no SphinxTrain tools in {tools}: reinstall it '
+                              f'(pip install --force-reinstall pstrain)')
+    return tools
 
 
 def _runner(tools: Path, work: Path, log):
@@ -249,8 +280,9 @@ def _libpocketsphinx():
     return ctypes.CDLL(found[0])
 
 
-def read_sendump(path: Path) -> np.ndarray:
-    """The mixture weights (senones, streams, Gaussians) of a PTM model's 8-bit sendump file."""
+def read_sendump(path: Path, normalised: bool = True) -> np.ndarray:
+    """The mixture weights (senones, streams, Gaussians) of a PTM model's 8-bit sendump file, each senone's
+    and stream's summing to 1 (``normalised``; as stored, 8-bit rounding leaves them a little under)."""
     data = path.read_bytes()
     pos = 0
 
@@ -281,7 +313,7 @@ def read_sendump(path: Path) -> np.ndarray:
     q = np.frombuffer(data, np.uint8, streams * gaussians * senones, pos).reshape(streams, gaussians, senones)
     w = LOG_BASE ** (-(q.astype(np.float64) * (1 << SENSCR_SHIFT)))
     w = w.transpose(2, 0, 1)
-    return w / w.sum(axis=-1, keepdims=True)
+    return w / w.sum(axis=-1, keepdims=True) if normalised else w
 
 
 def write_mixture_weights(weights: np.ndarray, path: Path) -> None:

@@ -58,7 +58,7 @@ DEFAULT_THRESHOLD = 0.5     # = a grammar path CONF_CENTRE per speech frame from
 # The verb's (noun's) posterior against its closest rival: logistic(margin / POSTERIOR_SCALE), the margin
 # the rival's path score below the command's (the scores ``Recognizer._decode`` returns).
 POSTERIOR_SCALE = 100.0
-# 0.95 = a margin of 294. On the 243 utterances of the tuning voices (seed 0: none of them adapted to), with
+# 0.95 = a margin of 294. On the 243 utterances of the tuning voices (seed 0, a draw apart from the model's), with
 # the adapted model: 211 exact and 3 wrong; at 0.88, 217 and 3, but "where is the ball" was heard as "raise
 # the ball" (verb 0.93). With the bundled model at 0.88, 127 exact and 13 wrong, against 143 and 56 before
 # the rivals' test.

@@ -51,6 +51,9 @@ class SpeechNode(Node):
                              read_only=True, low=0.0, high=1.0))
         model = declare(self, 'acoustic_model', speech.DEFAULT_ACOUSTIC, "adapted (pocketsphinx's model adapted to "
                         "the commands), bundled, or a folder from `mtrnn-lang adapt-speech`", read_only=True)
+        if model == 'adapted':
+            self.get_logger().info('acoustic model: the adapted one (built once into the cache if missing, about '
+                                   'a minute; `make setup` builds it)')
         self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold, sure, model)
         self.command_pub = self.create_publisher(String, Topic.COMMAND, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
