@@ -1,12 +1,12 @@
 """Adapt the speech recogniser's acoustic model to recordings of your own voice, microphone and room.
 
 FOLDER holds the recordings: NAME.wav (any rate and channel count), each with
-the words spoken in NAME.txt beside it (e.g. "please lift the ball"). Twenty or
-more commands, each verb and noun at least once, make a difference; a few
-hundred make the most. The bundled US English model is MAP-adapted to them
-(SphinxTrain's bw and map_adapt, from the pstrain package) and written to
---out; use it with `mtrnn-lang listen --acoustic DIR` or the speech node's
-acoustic_model parameter.
+the words spoken in NAME.txt beside it (e.g. "please lift the ball"), every
+verb and noun at least once (the default model learnt from 972 utterances).
+The words are trusted, not checked against the audio. The bundled US English
+model is MAP-adapted to them (SphinxTrain's bw and map_adapt, from the pstrain
+package) and written to --out; use it with `mtrnn-lang listen --acoustic DIR`
+or the speech node's acoustic_model parameter.
 
 Without FOLDER: build the recogniser's default model ('adapted': the bundled
 model adapted to the commands in espeak-ng's tuning voices) into the cache if
