@@ -28,13 +28,12 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import math
-import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 
-from .files import write_text_atomically
+from .files import user_cache, write_text_atomically
 
 GENERATOR_VERSION = 4
 LIMIT_MARGIN = 0.05  # rad
@@ -69,7 +68,7 @@ def seated_urdf(visual: str = 'box', cache_dir: Path | None = None) -> Path:
         raise ValueError(f"visual must be 'box' or 'mesh', not {visual!r}")
     src = pycub_dir() / 'full.urdf'
     digest = hashlib.sha256(src.read_bytes() + f'{GENERATOR_VERSION}:{visual}'.encode()).hexdigest()[:16]
-    cache = cache_dir or Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache')) / 'icub_sim_bridge'
+    cache = cache_dir or user_cache('icub_sim_bridge')
     out = cache / f'icub_seated_{visual}_{digest}.urdf'
     if out.exists():
         return out

@@ -279,12 +279,8 @@ def _bmu(x: np.ndarray, w: np.ndarray, w_sq: np.ndarray) -> np.ndarray:
 
 def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     """Write ``arrays`` to ``path`` atomically (.npz, no pickle)."""
-    from icub_sim_bridge.files import write_atomically
-
-    def write(tmp):
-        with open(tmp, 'wb') as f:        # a file, so numpy adds no .npz to a name without it
-            np.savez(f, **arrays)
-    write_atomically(path, write)
+    from icub_sim_bridge.files import write_npz_atomically
+    write_npz_atomically(path, arrays)
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:

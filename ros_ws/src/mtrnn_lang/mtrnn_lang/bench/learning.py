@@ -41,7 +41,8 @@ def bench_dataset() -> Path:
     for candidate in (os.environ.get('MTRNN_LANG_DATA'), 'data/demos'):
         if candidate and len(finished(Path(candidate))) >= 486:
             return Path(candidate)
-    cache = Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache')) / 'mtrnn_lang' / 'demos'
+    from .. import cache_dir
+    cache = cache_dir() / 'demos'
     if len(finished(cache)) < 486:
         print(f'recording the 486 demonstrations for the benchmarks into {cache} ...', flush=True)
         subprocess.run([sys.executable, '-m', 'mtrnn_lang.cli', 'record', '--out', str(cache)], check=True)

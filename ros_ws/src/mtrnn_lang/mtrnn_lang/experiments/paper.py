@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from icub_sim_bridge.files import write_atomically, write_text_atomically
+from icub_sim_bridge.files import write_atomically, write_npz_atomically, write_text_atomically
 from icub_sim_bridge.names import sequence_index
 
 # -- the paper's numbers -------------------------------------------------------------------------
@@ -290,15 +290,8 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
         extra['claims'] = [{**c, 'held': bool(c['held'])} for c in claims(cf, cs, ds)]
     if job.dataset == '3x3' and job.holdout == 'set1' and hasattr(model, 'mask'):
         masked = (model.W * model.mask).detach().numpy().astype(np.float32)
-        write_atomically(out / WEIGHTS, lambda tmp: tmp.write_bytes(_npz_bytes(W=masked)))
+        write_npz_atomically(out / WEIGHTS, {'W': masked}, compressed=True)
     return extra
-
-
-def _npz_bytes(**arrays) -> bytes:
-    import io
-    buffer = io.BytesIO()
-    np.savez_compressed(buffer, **arrays)
-    return buffer.getvalue()
 
 
 def _trajectory_figure(model, codec, ds, i, path, note) -> None:

@@ -15,7 +15,6 @@ first, so the model learns the audio it will be given.
 from __future__ import annotations
 
 import hashlib
-import os
 import shutil
 import struct
 import subprocess
@@ -64,7 +63,7 @@ def model_dir(acoustic: str | Path) -> Path:
     if isinstance(acoustic, str) and acoustic == 'adapted':
         return default_adapted()
     path = Path(acoustic)
-    missing = [f for f in MODEL_FILES if not (path / f).is_file()]
+    missing = _missing(path)
     if missing:
         raise AdaptationError(f'{path}: not an acoustic model folder (missing {", ".join(missing)}); make one '
                               f'with `mtrnn-lang adapt-speech`, or use adapted or bundled')
@@ -73,12 +72,17 @@ def model_dir(acoustic: str | Path) -> Path:
 
 def complete(path: Path) -> bool:
     """Whether ``path`` holds every file of a model (``adapt`` writes none or all)."""
-    return all((path / f).is_file() for f in MODEL_FILES)
+    return not _missing(path)
+
+
+def _missing(path: Path) -> list[str]:
+    return [f for f in MODEL_FILES if not (path / f).is_file()]
 
 
 def default_adapted(cache_dir: Path | None = None, progress: bool = False) -> Path:
     """The bundled model adapted to the tuning voices' commands, from the cache or built into it."""
-    cache = cache_dir or Path(os.environ.get('XDG_CACHE_HOME', Path.home() / '.cache')) / 'mtrnn_lang'
+    from .. import cache_dir as package_cache
+    cache = cache_dir or package_cache()
     out = cache / f'acoustic_adapted_{_recipe_digest()}'
     if complete(out):
         return out

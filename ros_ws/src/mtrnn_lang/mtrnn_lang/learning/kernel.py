@@ -18,6 +18,8 @@ import time
 import warnings
 from pathlib import Path
 
+from .. import cache_dir  # the package's one cache folder (MTRNN_LANG_CACHE)
+
 SOURCE = Path(__file__).with_name('bptt_kernel.cpp')
 # 512-bit vectors for the element-wise loops where the compiler would pick 256 (an x86 option; without AVX-512
 # it does nothing)
@@ -27,9 +29,6 @@ NAME = 'mtrnn_bptt_kernel'
 STALE_LOCK_S = 600   # a build takes well under a minute: an older lock file is a killed build's
 _state: dict = {}
 
-
-def cache_dir() -> Path:
-    return Path(os.environ.get('MTRNN_LANG_CACHE') or Path.home() / '.cache' / 'mtrnn_lang')
 
 
 def cpu_info(field: str) -> str | None:
