@@ -127,3 +127,15 @@ def test_input_noise_moves_only_the_fed_back_motor_code_and_is_drawn_again_each_
     run = prepare(tmp_path, steps, NETWORK, dict(TRAINING, input_noise=0.05), codec_config=SMALL, log=None)
     history = fit(run, tmp_path, progress=False, log=None)
     assert len(history) == 2 and all(np.isfinite(h['loss']) for h in history)
+
+
+def test_the_language_code_comes_from_the_yaml_and_a_run_folder_of_another_code_is_refused(tmp_path):
+    from mtrnn_lang.learning.recipe import split_overrides
+    network, training, coding = split_overrides({'n_fast': 6, 'epochs': 2, 'language_code': 'factorised'})
+    assert (network, training, coding) == ({'n_fast': 6}, {'epochs': 2}, {'language_code': 'factorised'})
+    with pytest.raises(ValueError, match=r"unknown fields \['language'\]"):
+        split_overrides({'language': 'factorised'})
+    prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=SMALL, log=None)
+    factorised = CodecConfig(**{**SMALL.__dict__, 'language_code': 'factorised'})
+    with pytest.raises(SplitMismatch, match='codes the language joint; this run asks for factorised'):
+        prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=factorised, log=None)

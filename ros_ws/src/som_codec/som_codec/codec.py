@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from . import layout
-from .som import SOM, SomConfig, SomFileError, load_npz, save_npz
+from .som import SOM, FactorisedSOM, SomConfig, SomFileError, load_npz, map_from_arrays, save_npz
 
 
 def _default(rows, cols, epochs, temperature=1.0):
@@ -30,6 +30,16 @@ class CodecConfig:
     vision: SomConfig = _default(8, 8, 6)
     motor: SomConfig = _default(24, 24, 6)
     max_samples: int = 50000   # at most this many time steps per map, drawn evenly (486 x 100 fit)
+    # 'joint': one 2-D map of (verb, noun), as the paper; 'factorised': a 1-D map for the verb and one for
+    # the noun, the language map's units shared between them (som.FactorisedSOM).
+    language_code: str = 'joint'
+
+    def __post_init__(self):
+        if self.language_code not in LANGUAGE_CODES:
+            raise ValueError(f'language_code must be one of {", ".join(LANGUAGE_CODES)}, not {self.language_code!r}')
+
+
+LANGUAGE_CODES = ('joint', 'factorised')
 
 
 MODALITIES = tuple(layout.MODALITIES)   # ('language', 'vision', 'motor')
@@ -51,6 +61,11 @@ class Codec:
             start += soms[m].units
         self.io_size = start
 
+    @property
+    def language_code(self) -> str:
+        """'factorised' or 'joint' (CodecConfig.language_code): how this codec's language map codes."""
+        return 'factorised' if isinstance(self.soms['language'], FactorisedSOM) else 'joint'
+
     @classmethod
     def fit(cls, steps: np.ndarray, config: CodecConfig | None = None, log=print) -> 'Codec':
         """Train the three maps on normalised sequences ``steps`` (N, T, 43) (training combinations only)."""
@@ -64,10 +79,11 @@ class Codec:
             elif len(data) > cfg.max_samples:
                 data = data[np.linspace(0, len(data) - 1, cfg.max_samples).astype(int)]
             t0 = time.perf_counter()
-            soms[m] = SOM.fit(data, getattr(cfg, m))
+            kind = FactorisedSOM if m == 'language' and cfg.language_code == 'factorised' else SOM
+            soms[m] = kind.fit(data, getattr(cfg, m))
             if log:
                 s = soms[m]
-                log(f'  {m:8s} SOM {s.config.rows}x{s.config.cols} on {len(data)} samples: '
+                log(f'  {m:8s} SOM {s.shape} on {len(data)} samples: '
                     f'{time.perf_counter() - t0:.1f} s, quantisation error {s.quantisation_error(data):.4f}, '
                     f'topographic error {s.topographic_error(data):.3f}')
         return cls(soms)
@@ -101,7 +117,7 @@ class Codec:
     @classmethod
     def load(cls, path: str | Path) -> 'Codec':
         arrays = load_npz(path)
-        soms = {m: SOM.from_arrays(arrays, f'{m}/', where=f'{path} ({m})') for m in MODALITIES}
+        soms = {m: map_from_arrays(arrays, f'{m}/', where=f'{path} ({m})') for m in MODALITIES}
         for m in MODALITIES:
             want = layout.MODALITIES[m].stop - layout.MODALITIES[m].start
             if soms[m].dim != want:

@@ -68,7 +68,16 @@ class SomConfig:
     seed: int = 0                  # initial prototypes and batch order
 
 
-class SOM:
+class _Map:
+    """What every map offers beside encode and decode."""
+
+    def decode_rms(self, x: np.ndarray, method: str = 'loglinear') -> float:
+        """RMS of decode(encode(x)) - x over all values and dimensions."""
+        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        return float(np.sqrt(((self.decode(self.encode(x), method) - x) ** 2).mean()))
+
+
+class SOM(_Map):
     """Prototypes ``weights`` (units, dim) on a rows x cols grid."""
 
     def __init__(self, config: SomConfig, weights: np.ndarray, temperature: float):
@@ -86,6 +95,10 @@ class SOM:
     @property
     def dim(self) -> int:
         return self.weights.shape[1]
+
+    @property
+    def shape(self) -> str:
+        return f'{self.config.rows}x{self.config.cols}'
 
     # -- training ----------------------------------------------------------------------------------
     @classmethod
@@ -230,10 +243,6 @@ class SOM:
         gap = np.abs(self.grid[best2[:, 0]] - self.grid[best2[:, 1]]).max(axis=1)
         return float((gap > 1).mean())
 
-    def decode_rms(self, x: np.ndarray, method: str = 'loglinear') -> float:
-        """RMS of decode(encode(x)) - x over all values and dimensions."""
-        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
-        return float(np.sqrt(((self.decode(self.encode(x), method) - x) ** 2).mean()))
 
     # -- files -------------------------------------------------------------------------------------
     def arrays(self, prefix: str = '') -> dict[str, np.ndarray]:
@@ -266,6 +275,80 @@ class SOM:
     @classmethod
     def load(cls, path: str | Path) -> 'SOM':
         return cls.from_arrays(load_npz(path), where=str(path))
+
+
+
+class FactorisedSOM(_Map):
+    """One 1-D map per input dimension; the code is their codes side by side, each carrying 1/dim of the mass.
+
+    For the language modality (verb, noun): a verb-noun combination that training never saw still has
+    the verb's code of every trained combination with that verb, and the noun's. The paper's single 2-D
+    map codes such a combination as a blend of its trained neighbours, whose verbs differ (fitted on
+    set 1's training combinations, validation's slide right ball lies nearest slide left ball). A
+    softmax over the whole group represents it: each half holds its share.
+    """
+
+    def __init__(self, parts: list[SOM]):
+        self.parts = list(parts)
+        self.bounds = np.cumsum([0] + [s.units for s in self.parts])
+
+    @property
+    def units(self) -> int:
+        return int(self.bounds[-1])
+
+    @property
+    def dim(self) -> int:
+        return len(self.parts)
+
+    @property
+    def shape(self) -> str:
+        return ' + '.join(f'{s.config.rows}x{s.config.cols}' for s in self.parts)
+
+    @classmethod
+    def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'FactorisedSOM':
+        """One map of ``config``'s units in a row per column of ``data`` (n, dim), fitted on its distinct values."""
+        cfg = config or SomConfig()
+        x = np.asarray(data, dtype=np.float64)
+        if x.ndim != 2 or len(x) == 0:
+            raise ValueError(f'SOM data must be (n, dim) with n > 0, got shape {x.shape}')
+        each = SomConfig(**{**asdict(cfg), 'rows': 1, 'cols': cfg.rows * cfg.cols // x.shape[1]})
+        return cls([SOM.fit(np.unique(x[:, [i]].round(6), axis=0), each) for i in range(x.shape[1])])
+
+    def _split(self, p: np.ndarray) -> list[np.ndarray]:
+        p = np.asarray(p, dtype=np.float64)
+        return [p[..., a:b] / np.maximum(p[..., a:b].sum(-1, keepdims=True), 1e-300)
+                for a, b in zip(self.bounds[:-1], self.bounds[1:])]
+
+    def encode(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=np.float64)
+        return np.concatenate([s.encode(x[..., [i]]) for i, s in enumerate(self.parts)], axis=-1) / self.dim
+
+    def decode(self, p: np.ndarray, method: str = 'loglinear', floor: float = 1e-12) -> np.ndarray:
+        return np.concatenate([s.decode(q, method, floor) for s, q in zip(self.parts, self._split(p))], axis=-1)
+
+    def quantisation_error(self, x: np.ndarray) -> float:
+        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        return float(np.mean([s.quantisation_error(x[:, [i]]) for i, s in enumerate(self.parts)]))
+
+    def topographic_error(self, x: np.ndarray) -> float:
+        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
+        return float(np.mean([s.topographic_error(x[:, [i]]) for i, s in enumerate(self.parts)]))
+
+    def arrays(self, prefix: str = '') -> dict[str, np.ndarray]:
+        arrays = {f'{prefix}parts': np.array(self.dim)}
+        for i, s in enumerate(self.parts):
+            arrays.update(s.arrays(f'{prefix}{i}/'))
+        return arrays
+
+    @classmethod
+    def from_arrays(cls, arrays, prefix: str = '', where: str = '') -> 'FactorisedSOM':
+        return cls([SOM.from_arrays(arrays, f'{prefix}{i}/', where) for i in range(int(arrays[f'{prefix}parts']))])
+
+
+def map_from_arrays(arrays, prefix: str = '', where: str = '') -> 'SOM | FactorisedSOM':
+    """The map stored under ``prefix``: a FactorisedSOM where its parts are recorded, else a SOM."""
+    kind = FactorisedSOM if f'{prefix}parts' in arrays else SOM
+    return kind.from_arrays(arrays, prefix, where)
 
 
 def _kl_rows(p: np.ndarray, q: np.ndarray) -> np.ndarray:

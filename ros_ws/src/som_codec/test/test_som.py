@@ -127,3 +127,43 @@ def test_an_npz_saved_under_a_name_without_its_suffix_is_whole(tmp_path):
     save_npz(tmp_path / 'codec', {'format_version': np.array(FORMAT_VERSION), 'w': np.arange(4)})
     assert sorted(p.name for p in tmp_path.iterdir()) == ['codec']
     assert load_npz(tmp_path / 'codec')['w'].tolist() == [0, 1, 2, 3]
+
+
+def _grid_without(held):
+    values = np.round(np.arange(9) * 0.1, 1)
+    return np.array([(v, n) for v in values for n in values if (v, n) not in held])
+
+
+def test_a_factorised_language_code_gives_an_untrained_combination_its_trained_verb_and_noun_codes(tmp_path):
+    """The paper's 2-D map codes an untrained (verb, noun) like a trained neighbour of another verb; the
+    factorised code is the trained verb's half beside the trained noun's."""
+    from som_codec.som import FactorisedSOM
+    held = {(0.1, 0.2), (0.8, 0.0)}
+    train = _grid_without(held)
+    joint, factorised = SOM.fit(train, SomConfig(epochs=60)), FactorisedSOM.fit(train, SomConfig(epochs=60))
+    assert factorised.units == 64 and factorised.shape == '1x32 + 1x32'
+    for v, n in held:
+        x = np.array([[v, n]])
+        code = factorised.encode(x)[0]
+        same_verb = factorised.encode(train[train[:, 0] == v][:1])[0]
+        same_noun = factorised.encode(train[train[:, 1] == n][:1])[0]
+        np.testing.assert_allclose(code[:32], same_verb[:32], atol=1e-12)
+        np.testing.assert_allclose(code[32:], same_noun[32:], atol=1e-12)
+        np.testing.assert_allclose(factorised.decode(code[None])[0], [v, n], atol=1e-6)
+        # The joint map's nearest trained code (in KL) is of another verb for both of these.
+        codes = joint.encode(train)
+        p = joint.encode(x)[0]
+        nearest = train[np.argmin((p * (np.log(p) - np.log(codes))).sum(-1))]
+        assert nearest[0] != v
+    # Saved in a codec and loaded back, it is still factorised and codes the same.
+    steps = np.random.default_rng(0).uniform(0.1, 0.9, (len(train), 3, 43))
+    steps[:, :, :2] = train[:, None]
+    small = dict(vision=SomConfig(rows=3, cols=3, epochs=1), motor=SomConfig(rows=3, cols=3, epochs=1))
+    codec = Codec.fit(steps, CodecConfig(language_code='factorised', **small), log=None)
+    codec.save(tmp_path / 'codec.npz')
+    back = Codec.load(tmp_path / 'codec.npz')
+    assert back.language_code == 'factorised'
+    assert Codec.fit(steps, CodecConfig(**small), log=None).language_code == 'joint'
+    np.testing.assert_array_equal(back.encode(steps), codec.encode(steps))
+    with pytest.raises(ValueError, match='language_code must be one of joint, factorised'):
+        CodecConfig(language_code='split')

@@ -1,6 +1,6 @@
 """Measure changes to the training recipe (levers) by what the robot then does, on validation combinations.
 
-Each lever is a YAML file of MTRNNConfig/TrainConfig fields in LEVERS
+Each lever is a YAML file of MTRNNConfig/TrainConfig fields (and language_code) in LEVERS
 (default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
 first comment line says what it changes; a `data:` field trains it on another
 recording than --data (e.g. one made with `record --repeats K`). For each
@@ -85,7 +85,7 @@ def measure(name: str, args) -> int:
         return 2
     run_dir.mkdir(parents=True, exist_ok=True)
     recorded.write_text(config.read_text())
-    fields_file = run_dir / 'lever_fields.yaml'     # the lever's MTRNNConfig/TrainConfig fields, as train takes them
+    fields_file = run_dir / 'lever_fields.yaml'     # the lever's fields, as train --config takes them
     fields_file.write_text(yaml.safe_dump(fields))
     print(f'{name}: training on {data} into {run_dir} (log {log}) ...', flush=True)
     with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):

@@ -5,7 +5,9 @@ then the MTRNN with a progress bar, RUN/train_log.csv and atomic checkpoints
 (RUN/checkpoint.pt: config, SOMs, weights, optimiser state, epoch). --resume
 continues exactly where the checkpoint stopped. --holdout keeps verb-noun
 combinations out: a paper set, or a YAML/JSON file of [verb, noun] pairs given
-by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field.
+by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field, and the codec's
+language_code (joint: the paper's one 2-D map of verb and noun; factorised:
+a map for each).
 Training runs for --epochs, or until --stop-relative says the loss has levelled
 off (the paper's own rule is `paper_stop: true` in the YAML).
 Logs: RUN/train_log.csv and TensorBoard (`tensorboard --logdir RUN`).
@@ -27,7 +29,8 @@ def add_arguments(parser):
                              'Their closed-loop RMS is measured every validate_every epochs (TrainConfig); the '
                              'network with the lowest is kept in OUT/best.pt, and training stops after patience '
                              'checks without a lower one')
-    parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields')
+    parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields and language_code '
+                                                       '(joint or factorised)')
     parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
     parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
     parser.add_argument('--stop-relative', type=float, metavar='FRACTION',
@@ -45,6 +48,8 @@ def add_arguments(parser):
 
 def run(args) -> int:
     import yaml
+
+    from som_codec.codec import CodecConfig
 
     from ..demos import holdout
     from ..demos.dataset import load
@@ -70,8 +75,8 @@ def run(args) -> int:
         print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
         return 2
     try:
-        network, training = split_overrides((yaml.safe_load(args.config.read_text()) or {}) if args.config else {},
-                                             str(args.config))
+        network, training, coding = split_overrides(
+            (yaml.safe_load(args.config.read_text()) or {}) if args.config else {}, str(args.config))
     except ValueError as exc:
         print(f'error: {exc}')
         return 2
@@ -86,13 +91,14 @@ def run(args) -> int:
             training[field] = getattr(args, field)
     try:                                       # before the SOMs train: a precision or device that cannot run
         wanted = TrainConfig(**training)
+        coding = CodecConfig(**coding)
         arithmetic.resolve(wanted.precision, training_device(wanted))
     except (ValueError, TypeError) as exc:
         print(f'error: {exc}')
         return 2
     split = split_of(pairs, validation)
     try:
-        run = prepare(args.out, tr.steps, network, training, split=split)
+        run = prepare(args.out, tr.steps, network, training, codec_config=coding, split=split)
         if not args.resume and (args.out / CHECKPOINT).exists():
             print(f'note: {args.out / CHECKPOINT} exists; training starts again from epoch 0 (--resume continues it)')
     except SplitMismatch as exc:
@@ -102,7 +108,7 @@ def run(args) -> int:
     (args.out / 'run.json').write_text(json.dumps({
         'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
         'held_out_pairs': sorted(pairs), 'validation_pairs': sorted(validation), 'mtrnn': mcfg.as_dict(),
-        'train': tcfg.__dict__}, indent=2))
+        'train': tcfg.__dict__, 'language_code': run.codec.language_code}, indent=2))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out or for validation; '
           f'optimiser {tcfg.optimizer}')

@@ -66,8 +66,8 @@ def ship_checkpoint(src: Path, dst: Path) -> Path:
 def codec_from_arrays(arrays: dict):
     """The SOM codec stored in a checkpoint."""
     from som_codec.codec import MODALITIES, Codec
-    from som_codec.som import SOM
-    return Codec({m: SOM.from_arrays(arrays, f'{m}/', where='checkpoint') for m in MODALITIES})
+    from som_codec.som import map_from_arrays
+    return Codec({m: map_from_arrays(arrays, f'{m}/', where='checkpoint') for m in MODALITIES})
 
 
 def _atomic_save(state: dict, path: Path) -> None:

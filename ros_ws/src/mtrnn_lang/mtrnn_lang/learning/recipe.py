@@ -4,6 +4,7 @@ From the training sequences to a trained network in RUN/:
 
 1. the SOM codec, fitted on the training combinations only (or reused from RUN/codec.npz, if it was
    fitted for the same held-out and validation combinations: ``split``; refused otherwise);
+   Its config may come from the YAML too (``codec_fields``: the language code, joint or factorised);
 2. the network's config: YAML overrides merged into MTRNNConfig, the IO groups from the codec
    (and with ``per_sequence_init`` one learned initial state per training sequence);
 3. the training config: overrides merged into TrainConfig;
@@ -30,22 +31,29 @@ from .training import TrainConfig, train
 CODEC = 'codec.npz'
 
 
-def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict]:
-    """A mapping of MTRNNConfig and TrainConfig fields -> (network fields, training fields).
+def codec_fields() -> set[str]:
+    """The CodecConfig fields a YAML config may set: its plain ones (the maps' sizes are the recipe's)."""
+    from som_codec.codec import CodecConfig
+    return {f.name for f in dataclasses.fields(CodecConfig) if f.name not in ('language', 'vision', 'motor')}
+
+
+def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict, dict]:
+    """A mapping of MTRNNConfig, TrainConfig and CodecConfig fields -> (network, training, codec fields).
 
     Raises ValueError naming every unknown field and the known ones.
     """
-    network = {f.name for f in dataclasses.fields(MTRNNConfig)}
-    training = {f.name for f in dataclasses.fields(TrainConfig)}
-    unknown = set(overrides) - network - training
+    parts = ({f.name for f in dataclasses.fields(MTRNNConfig)}, {f.name for f in dataclasses.fields(TrainConfig)},
+             codec_fields())
+    unknown = set(overrides) - set().union(*parts)
     if unknown:
-        raise ValueError(f'{where}: unknown fields {sorted(unknown)}; known: {sorted(network | training)}')
-    return ({k: v for k, v in overrides.items() if k in network},
-            {k: v for k, v in overrides.items() if k in training})
+        raise ValueError(f'{where}: unknown fields {sorted(unknown)}; known: {sorted(set().union(*parts))}')
+    network, training, codec = ({k: v for k, v in overrides.items() if k in names} for names in parts)
+    return network, training, codec
 
 
 class SplitMismatch(ValueError):
-    """A codec or checkpoint in the run folder was made with other combinations kept out of training."""
+    """A codec or checkpoint in the run folder was made with other combinations kept out of training (or
+    the codec with another language code)."""
 
 
 def split_of(held_out=(), validation=()) -> dict:
@@ -80,6 +88,9 @@ def codec_for(out: Path, steps: np.ndarray, config=None, log=print, split: dict 
     if path.exists():
         codec = Codec.load(path)
         check_split(codec.meta.get('split'), split, path, log)
+        if config is not None and codec.language_code != config.language_code:
+            raise SplitMismatch(f'{path} codes the language {codec.language_code}; this run asks for '
+                                f'{config.language_code}: use a new --out folder or delete it')
         if log:
             log(f'reusing SOMs from {path}')
         return codec
