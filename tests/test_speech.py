@@ -175,3 +175,15 @@ def test_the_voice_bench_speaks_every_command_per_noise_level_and_mixes_noise_at
     assert abs(snr - 10) < 0.3
     clean = in_noise(tone, None)                                           # 0.3 s of room either side
     assert len(clean) == 16000 + 2 * 4800 and not clean[:4800].any() and (clean[4800:-4800] == tone).all()
+
+
+def test_the_near_commands_of_the_bench_are_not_commands_and_are_said_in_unseen_voices():
+    """speech.unknown_words_accepted counts NEAR_COMMANDS heard as commands: each has a verb or noun the
+    dictionary lacks (the parser refuses its text), and is said per noise level in the unseen voices."""
+    from mtrnn_lang.bench.speech import NEAR_COMMANDS, near_commands
+    from mtrnn_lang.language.voices import NOISE_SNR_DB, VOICE_GROUPS
+    parser = CommandParser(dictionary.load('9x9'))
+    assert not any(parser.parse(text).accepted for text in NEAR_COMMANDS)
+    said = list(near_commands())
+    assert len(said) == len(NEAR_COMMANDS) * len(NOISE_SNR_DB) and said == list(near_commands())
+    assert {c['voice'].split('+')[0] for c in said} <= set(VOICE_GROUPS['unseen'][0])

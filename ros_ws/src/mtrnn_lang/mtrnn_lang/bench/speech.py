@@ -17,6 +17,25 @@ NON_COMMANDS = (
     'can you hear me', 'bring the newspaper', 'dance with me', 'close the window please',
     'what is your name', 'the quick brown fox jumps over the lazy dog', 'thank you very much')
 
+# Commands with a word the dictionary lacks, in place of its verb or its noun: each said once per noise level in
+# an unseen voice (``near_commands``). None may be heard as a command ("push the chair" is not "push the car").
+# The recogniser's settings were chosen on other such sentences (in the validation voices).
+NEAR_COMMANDS = (
+    'push the chair', 'lift the bottle', 'touch the table', 'pull the rope', 'grasp the pen', 'point at the window',
+    'reach the shelf', 'slide left the book', 'throw the cup', 'drop the hammer', 'paint the car', 'hit the ball',
+    'move the tractor', 'bring the bus', 'fold the cubes', 'smell the spiky', 'push the box', 'lift the cap',
+    'touch the bowl', 'pull the cart')
+
+
+def near_commands(seed: int = 0):
+    """Each of NEAR_COMMANDS once per noise level in an unseen voice and rate: dicts of text, voice, rate, snr."""
+    accents, variants = VOICE_GROUPS['unseen']
+    rng = np.random.default_rng([seed, 1])
+    for snr in NOISE_SNR_DB:
+        for text in NEAR_COMMANDS:
+            voice = f'{accents[rng.integers(len(accents))]}+{variants[rng.integers(len(variants))]}'
+            yield dict(text=text, voice=voice, rate=int(RATES[rng.integers(len(RATES))]), snr=snr)
+
 
 def heard_commands(recognizer, parser, commands, progress: bool = False) -> list[dict]:
     """Each spoken command (``spoken_commands``) recognised: the dict with 'outcome' added, 'exact' (the
@@ -107,6 +126,12 @@ def speech_figures() -> list[Figure]:
             false.append(f'{name} -> {result.text!r}')
     voices = ', '.join(f'espeak-ng -v {v} -s {s}' for v, s in VOICES)
     print(f'speech voices: {voices}')
+    near = []
+    for i, c in enumerate(near_commands()):
+        result = recognizer.recognise(in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'],
+                                               seed=i))
+        if result.accepted:
+            near.append(f'{c["text"]!r} ({c["voice"]}, {c["snr"] or "clean"}) -> {result.text!r}')
     accents, variants = VOICE_GROUPS['unseen']
     print(f'speech, unseen voices ({", ".join(accents)} with variants {", ".join(variants)}; rates '
           f'{RATES[0]}-{RATES[-1]}; {", ".join(PHRASINGS)}):')
@@ -122,6 +147,8 @@ def speech_figures() -> list[Figure]:
         print(f'  missed {m}')
     for f in false:
         print(f'  false command {f}')
+    for n in near:
+        print(f'  a word not in the dictionary, heard as a command: {n}')
     every = unseen['all']
     where = (f'{every["total"]} utterances: the 81 commands, clean and in pink noise at 20 and 10 dB SNR, in '
              f'{len(accents) * len(variants)} espeak-ng voices no setting was chosen on (VOICE_GROUPS["unseen"])')
@@ -138,6 +165,10 @@ def speech_figures() -> list[Figure]:
             Figure('speech.command_accuracy', 100.0 * right / total, '%', '>= 95',
                    f'{right}/{total}: the {len(d.verbs)}x{len(d.nouns)} "VERB the NOUN" commands, {voices}; '
                    f'exact = the parser gets the spoken verb and noun'),
+            Figure('speech.unknown_words_accepted', float(len(near)), 'commands', '<= 0',
+                   f'{len(near)} of {len(NEAR_COMMANDS) * len(NOISE_SNR_DB)} commands with a verb or noun the '
+                   f'dictionary lacks ("push the chair"; NEAR_COMMANDS), clean and at 20 and 10 dB in unseen voices, '
+                   f'accepted as a command'),
             Figure('speech.false_commands', float(len(false)), 'commands', '<= 0',
                    f'{len(NON_COMMANDS)} non-command sentences (voices alternating) and '
                    f'{len(clips)} silence/noise/tone/babble clips; any command heard counts')]

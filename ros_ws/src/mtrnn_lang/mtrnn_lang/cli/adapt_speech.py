@@ -2,7 +2,7 @@
 
 FOLDER holds the recordings: NAME.wav (any rate and channel count), each with
 the words spoken in NAME.txt beside it (e.g. "please lift the ball"), every
-verb and noun at least once (the default model learnt from 972 utterances).
+verb and noun at least once (the default model learnt from 1944 utterances).
 The words are trusted, not checked against the audio. The bundled US English
 model is MAP-adapted to them (SphinxTrain's bw and map_adapt, from the pstrain
 package) and written to --out; use it with `mtrnn-lang listen --acoustic DIR`

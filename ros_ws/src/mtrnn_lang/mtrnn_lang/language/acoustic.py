@@ -3,7 +3,7 @@
 
 ``'adapted'``, the recogniser's default, is the bundled model adapted to the 81 commands spoken by espeak-ng
 in the tuning voices (``voices.VOICE_GROUPS['tuning']``, clean and in noise, fresh draws of voice,
-rate and phrasing: ``ADAPTATION_SEEDS``). It is built on first use (about a minute) into the user's cache and
+rate and phrasing: ``ADAPTATION_SEEDS``). It is built on first use (about two minutes) into the user's cache and
 reused; ``make setup`` builds it. ``mtrnn-lang adapt-speech`` adapts the bundled model to your own
 recordings instead, for a voice or a room the bundled model hears badly.
 
@@ -34,9 +34,10 @@ RECIPE_VERSION = 1
 # There, with the rest at their defaults, the grammar's best command was right for 72 of 100 utterances with the
 # bundled model and 93 with seeds 1-2 (MLLR instead of MAP: 72); over all 243, 230 with seeds 1-2, 234 with 1-4.
 # On new speakers of the same accents (voices.VOICE_GROUPS['validation'], recogniser defaults): 207 exact and 4
-# wrong; adapted to group 'adaptation' instead (the tuning six and ten more speakers), 212 and 3: within the
-# spread, not adopted.
-ADAPTATION_SEEDS = (1, 2, 3, 4)
+# wrong with seeds 1-4; adapted to group 'adaptation' instead (the tuning six and ten more speakers), 212 and 3:
+# within the spread, not adopted. Seeds 1-8 (1944 utterances, about two minutes to build): 211 exact and 2 wrong
+# (the grammar's best command right for 236 of the 243 with either; the gain is in how sure it is).
+ADAPTATION_SEEDS = tuple(range(1, 9))
 MODEL_FILES = ('mdef', 'means', 'variances', 'sendump', 'transition_matrices', 'feat.params', 'noisedict')
 LOG_BASE = 1.0001           # pocketsphinx's log base; the sendump holds -log(weight) >> SENSCR_SHIFT bits
 SENSCR_SHIFT = 10
