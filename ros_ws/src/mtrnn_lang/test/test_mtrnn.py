@@ -278,6 +278,10 @@ def test_command_every_step_keeps_the_command_as_input():
         y = model.log_softmax_groups(u[:, :TINY.n_io]).exp()
         torch.testing.assert_close(seq[:, t], y)
         x = torch.cat([targets[:, 0, :3], y[:, 3:]], -1)
+    # A factorised command (verb and noun, a softmax each) is the first two groups: both stay the input.
+    split = MTRNN(MTRNNConfig(**{**TINY.as_dict(), 'io_groups': (1, 2, 4), 'command_groups': 2,
+                                 'command_every_step': True}))
+    assert torch.equal(split.feedback_rates(0.1), torch.tensor([1.0] * 3 + [0.1] * 4))
 
 
 def test_a_minibatch_read_in_place_matches_the_gathered_one(training_pass):

@@ -31,7 +31,7 @@ class CodecConfig:
     motor: SomConfig = _default(24, 24, 6)
     max_samples: int = 50000   # at most this many time steps per map, drawn evenly (486 x 100 fit)
     # 'joint': one 2-D map of (verb, noun), as the paper; 'factorised': a 1-D map for the verb and one for
-    # the noun, the language map's units shared between them (som.FactorisedSOM).
+    # the noun, the language map's units shared between them, each with its own softmax (som.FactorisedSOM).
     language_code: str = 'joint'
 
     def __post_init__(self):
@@ -60,6 +60,11 @@ class Codec:
             self.groups[m] = slice(start, start + soms[m].units)
             start += soms[m].units
         self.io_size = start
+
+    @property
+    def softmax_groups(self) -> tuple[int, ...]:
+        """The IO layer's softmax groups, in order: one per map (two for a factorised language map)."""
+        return tuple(n for m in MODALITIES for n in self.soms[m].softmax_groups)
 
     @property
     def language_code(self) -> str:

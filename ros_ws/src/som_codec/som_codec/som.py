@@ -100,6 +100,11 @@ class SOM(_Map):
     def shape(self) -> str:
         return f'{self.config.rows}x{self.config.cols}'
 
+    @property
+    def softmax_groups(self) -> tuple[int, ...]:
+        """The sizes of the distributions a code is made of: one, the map's."""
+        return (self.units,)
+
     # -- training ----------------------------------------------------------------------------------
     @classmethod
     def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'SOM':
@@ -279,13 +284,15 @@ class SOM(_Map):
 
 
 class FactorisedSOM(_Map):
-    """One 1-D map per input dimension; the code is their codes side by side, each carrying 1/dim of the mass.
+    """One 1-D map per input dimension; the code is their codes side by side, each a distribution of its own
+    (``softmax_groups``: the network's IO layer gives each its own softmax).
 
     For the language modality (verb, noun): a verb-noun combination that training never saw still has
     the verb's code of every trained combination with that verb, and the noun's. The paper's single 2-D
     map codes such a combination as a blend of its trained neighbours, whose verbs differ (fitted on
-    set 1's training combinations, validation's slide right ball lies nearest slide left ball). A
-    softmax over the whole group represents it: each half holds its share.
+    set 1's training combinations, validation's slide right ball lies nearest slide left ball). With
+    one softmax over both halves, each holding half the mass, a trained network missed that split by
+    0.10 on average and its language loss was ten times the joint map's: hence a softmax per part.
     """
 
     def __init__(self, parts: list[SOM]):
@@ -304,6 +311,10 @@ class FactorisedSOM(_Map):
     def shape(self) -> str:
         return ' + '.join(f'{s.config.rows}x{s.config.cols}' for s in self.parts)
 
+    @property
+    def softmax_groups(self) -> tuple[int, ...]:
+        return tuple(s.units for s in self.parts)
+
     @classmethod
     def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'FactorisedSOM':
         """One map of ``config``'s units in a row per column of ``data`` (n, dim), fitted on its distinct values."""
@@ -321,7 +332,7 @@ class FactorisedSOM(_Map):
 
     def encode(self, x: np.ndarray) -> np.ndarray:
         x = np.asarray(x, dtype=np.float64)
-        return np.concatenate([s.encode(x[..., [i]]) for i, s in enumerate(self.parts)], axis=-1) / self.dim
+        return np.concatenate([s.encode(x[..., [i]]) for i, s in enumerate(self.parts)], axis=-1)
 
     def decode(self, p: np.ndarray, method: str = 'loglinear', floor: float = 1e-12) -> np.ndarray:
         return np.concatenate([s.decode(q, method, floor) for s, q in zip(self.parts, self._split(p))], axis=-1)

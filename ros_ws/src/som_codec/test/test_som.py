@@ -141,7 +141,7 @@ def test_a_factorised_language_code_gives_an_untrained_combination_its_trained_v
     held = {(0.1, 0.2), (0.8, 0.0)}
     train = _grid_without(held)
     joint, factorised = SOM.fit(train, SomConfig(epochs=60)), FactorisedSOM.fit(train, SomConfig(epochs=60))
-    assert factorised.units == 64 and factorised.shape == '1x32 + 1x32'
+    assert factorised.units == 64 and factorised.shape == '1x32 + 1x32' and factorised.softmax_groups == (32, 32)
     for v, n in held:
         x = np.array([[v, n]])
         code = factorised.encode(x)[0]
@@ -149,6 +149,7 @@ def test_a_factorised_language_code_gives_an_untrained_combination_its_trained_v
         same_noun = factorised.encode(train[train[:, 1] == n][:1])[0]
         np.testing.assert_allclose(code[:32], same_verb[:32], atol=1e-12)
         np.testing.assert_allclose(code[32:], same_noun[32:], atol=1e-12)
+        np.testing.assert_allclose([code[:32].sum(), code[32:].sum()], [1, 1])   # a distribution each
         np.testing.assert_allclose(factorised.decode(code[None])[0], [v, n], atol=1e-6)
         # The joint map's nearest trained code (in KL) is of another verb for both of these.
         codes = joint.encode(train)
@@ -162,7 +163,7 @@ def test_a_factorised_language_code_gives_an_untrained_combination_its_trained_v
     codec = Codec.fit(steps, CodecConfig(language_code='factorised', **small), log=None)
     codec.save(tmp_path / 'codec.npz')
     back = Codec.load(tmp_path / 'codec.npz')
-    assert back.language_code == 'factorised'
+    assert back.language_code == 'factorised' and back.softmax_groups == (32, 32, 9, 9)
     assert Codec.fit(steps, CodecConfig(**small), log=None).language_code == 'joint'
     np.testing.assert_array_equal(back.encode(steps), codec.encode(steps))
     with pytest.raises(ValueError, match='language_code must be one of joint, factorised'):

@@ -44,6 +44,7 @@ class MTRNNConfig:
     feedback_rate: float = 0.1         # r in training (0 in generation)
     command_every_step: bool = False   # the command (the first IO group, language) is input at every step:
     #                                    its feedback rate is 1 in training and generation (the paper: first step only)
+    command_groups: int = 1            # how many of the first IO groups code the command (2: a factorised code)
     per_sequence_init: int = 0         # > 0: this many learned initial states, one per training sequence
     seed: int = 0
 
@@ -122,8 +123,7 @@ class MTRNN(nn.Module):
         if not self.config.command_every_step:
             return r
         rates = torch.full((self.config.n_io,), float(r))
-        a, z = self.groups[0]
-        rates[a:z] = 1.0
+        rates[:self.groups[self.config.command_groups - 1][1]] = 1.0
         return rates
 
     def initial_state(self, batch: int) -> torch.Tensor:

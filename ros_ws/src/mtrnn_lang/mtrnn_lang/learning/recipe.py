@@ -124,7 +124,8 @@ def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training:
     split = split or split_of()
     codec = codec_for(out, steps, codec_config, log, split)
     fields = dict(network or {})
-    fields['io_groups'] = tuple(som.units for som in codec.soms.values())
+    fields['io_groups'] = codec.softmax_groups
+    fields['command_groups'] = len(codec.soms['language'].softmax_groups)
     if fields.get('per_sequence_init'):
         fields['per_sequence_init'] = len(steps)
     config = MTRNNConfig(**fields)
