@@ -57,11 +57,13 @@ def test_gradient_matches_finite_differences(training_pass):
     assert torch.autograd.gradcheck(loss_of, params, eps=1e-6, atol=1e-5)
 
 
-# Equal adjacent groups share one softmax call; command_every_step gives the first group feedback rate 1.
-@pytest.mark.parametrize('groups,command', [((3, 4), False), ((5, 5, 7, 3, 3), False), ((3, 4), True)])
-def test_hand_written_bptt_matches_autograd(groups, command, training_pass):
+# Equal adjacent groups share one softmax call; command_every_step gives the command's groups feedback rate 1
+# (two of them: a factorised code, verb and noun).
+@pytest.mark.parametrize('groups,command,command_groups', [((3, 4), False, 1), ((5, 5, 7, 3, 3), False, 1),
+                                                           ((3, 4), True, 1), ((2, 2, 3), True, 2)])
+def test_hand_written_bptt_matches_autograd(groups, command, command_groups, training_pass):
     cfg = MTRNNConfig(**{**TINY.as_dict(), 'io_groups': groups, 'per_sequence_init': 4,
-                         'command_every_step': command})
+                         'command_every_step': command, 'command_groups': command_groups})
     model = MTRNN(cfg).double()
     targets = _targets(cfg=cfg).double()
     results = []

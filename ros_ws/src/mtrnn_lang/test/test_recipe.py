@@ -135,7 +135,33 @@ def test_the_language_code_comes_from_the_yaml_and_a_run_folder_of_another_code_
     assert (network, training, coding) == ({'n_fast': 6}, {'epochs': 2}, {'language_code': 'factorised'})
     with pytest.raises(ValueError, match=r"unknown fields \['language'\]"):
         split_overrides({'language': 'factorised'})
-    prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=SMALL, log=None)
-    factorised = CodecConfig(**{**SMALL.__dict__, 'language_code': 'factorised'})
+    with pytest.raises(ValueError, match=r"\['io_groups'\] follow from the SOM codec"):
+        split_overrides({'io_groups': [4, 4, 9, 16]})
+    prepare(tmp_path / 'joint', _steps(), NETWORK, TRAINING, codec_config=SMALL, log=None)
+    factorised = CodecConfig(**{**SMALL.__dict__, 'language_code': 'factorised',
+                                'language': SomConfig(rows=2, cols=4, epochs=2)})
     with pytest.raises(SplitMismatch, match='codes the language joint; this run asks for factorised'):
-        prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=factorised, log=None)
+        prepare(tmp_path / 'joint', _steps(), NETWORK, TRAINING, codec_config=factorised, log=None)
+    # A factorised run: the verb and the noun each a softmax group of the network, both the command.
+    run = prepare(tmp_path / 'factorised', _steps(), NETWORK, TRAINING, codec_config=factorised, log=None)
+    assert run.network.io_groups == run.codec.softmax_groups == (4, 4, 9, 16) and run.network.command_groups == 2
+    fit(run, tmp_path / 'factorised', progress=False, log=None)
+    from mtrnn_lang.learning.checkpoint import CHECKPOINT, load_network
+    model, codec, _ = load_network(tmp_path / 'factorised' / CHECKPOINT)
+    assert codec.language_code == 'factorised' and model.config.command_groups == 2
+    with pytest.raises(ValueError, match='a number of units that 2 divides'):
+        Codec.fit(_steps(), CodecConfig(**{**factorised.__dict__, 'language': SomConfig(rows=3, cols=3)}), log=None)
+
+
+def test_a_network_whose_groups_are_not_its_codecs_is_refused(tmp_path):
+    """A checkpoint of a network with one softmax over the language map, beside a codec with two, says so."""
+    import torch
+
+    from mtrnn_lang.learning.checkpoint import CHECKPOINT, load_network
+    run = prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=SMALL, log=None)
+    fit(run, tmp_path, progress=False, log=None)
+    state = torch.load(tmp_path / CHECKPOINT, weights_only=True)
+    state['config']['io_groups'] = [2, 7, 9, 16]               # the codec's 34 units, grouped otherwise
+    torch.save(state, tmp_path / 'other.pt')
+    with pytest.raises(ValueError, match=r"IO groups \(2, 7, 9, 16\) are not its codec's \(9, 9, 16\)"):
+        load_network(tmp_path / 'other.pt')

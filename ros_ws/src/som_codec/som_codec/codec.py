@@ -2,9 +2,10 @@
 
 language (verb, noun), vision (the 6 head joints: object location) and motor
 (torso and both arms, 35 joints) each have a map; a step's code is the
-concatenation of the three distributions, the MTRNN's IO layer (softmax per
-group). The default sizes, 8x8 + 8x8 + 24x24 = 704 units, are the IO size of
-the paper's network.
+concatenation of the three distributions (four with a factorised language map:
+the verb's and the noun's), the MTRNN's IO layer (a softmax per distribution,
+``softmax_groups``). The default sizes, 8x8 + 8x8 + 24x24 = 704 units, are the
+IO size of the paper's network.
 """
 from __future__ import annotations
 
@@ -48,7 +49,7 @@ MODALITIES = tuple(layout.MODALITIES)   # ('language', 'vision', 'motor')
 class Codec:
     """Encode 43-number steps (normalised) into IO codes and back."""
 
-    def __init__(self, soms: dict[str, SOM], meta: dict | None = None):
+    def __init__(self, soms: dict[str, SOM | FactorisedSOM], meta: dict | None = None):
         missing = [m for m in MODALITIES if m not in soms]
         if missing:
             raise ValueError(f'codec needs a SOM for {missing}')
@@ -88,7 +89,7 @@ class Codec:
             soms[m] = kind.fit(data, getattr(cfg, m))
             if log:
                 s = soms[m]
-                log(f'  {m:8s} SOM {s.shape} on {len(data)} samples: '
+                log(f'  {m:8s} SOM {s.shape} on {len(data)} {"combinations" if m == "language" else "samples"}: '
                     f'{time.perf_counter() - t0:.1f} s, quantisation error {s.quantisation_error(data):.4f}, '
                     f'topographic error {s.topographic_error(data):.3f}')
         return cls(soms)

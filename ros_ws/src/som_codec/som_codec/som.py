@@ -322,6 +322,9 @@ class FactorisedSOM(_Map):
         x = np.asarray(data, dtype=np.float64)
         if x.ndim != 2 or len(x) == 0:
             raise ValueError(f'SOM data must be (n, dim) with n > 0, got shape {x.shape}')
+        if cfg.rows * cfg.cols % x.shape[1]:
+            raise ValueError(f'a factorised map shares its {cfg.rows}x{cfg.cols} units among {x.shape[1]} parts: '
+                             f'give it a number of units that {x.shape[1]} divides')
         each = SomConfig(**{**asdict(cfg), 'rows': 1, 'cols': cfg.rows * cfg.cols // x.shape[1]})
         return cls([SOM.fit(np.unique(x[:, [i]].round(6), axis=0), each) for i in range(x.shape[1])])
 

@@ -72,7 +72,7 @@ def som_figures() -> list[Figure]:
     for step in steps:
         codec.decode(codec.encode(step))
     step_ms = (time.perf_counter() - start) / len(steps) * 1000
-    sizes = ' + '.join(f'{s.config.rows}x{s.config.cols}' for s in codec.soms.values())
+    sizes = ' + '.join(s.shape for s in codec.soms.values())
     return [Figure('som.train_seconds', train_s, 's', '<= 60', f'all three maps ({sizes}) on {len(ds)} sequences'),
             Figure('som.motor_decode_rms', rms, 'normalised', '<= 0.005',
                    f'decode(encode(x)) on {len(test)} held-out (set 1) sequences, maps trained without them'),

@@ -19,7 +19,7 @@ NON_COMMANDS = (
 
 # Commands with a word the dictionary lacks, in place of its verb or its noun: each said once per noise level in
 # an unseen voice (``near_commands``). None may be heard as a command ("push the chair" is not "push the car").
-# The recogniser's settings were chosen on other such sentences (in the validation voices).
+# No setting of the recogniser was chosen on them.
 NEAR_COMMANDS = (
     'push the chair', 'lift the bottle', 'touch the table', 'pull the rope', 'grasp the pen', 'point at the window',
     'reach the shelf', 'slide left the book', 'throw the cup', 'drop the hammer', 'paint the car', 'hit the ball',
@@ -29,7 +29,7 @@ NEAR_COMMANDS = (
 
 def near_commands(seed: int = 0):
     """Each of NEAR_COMMANDS once per noise level in an unseen voice and rate: dicts of text, voice, rate, snr."""
-    accents, variants = VOICE_GROUPS['unseen']
+    accents, variants = VOICE_GROUPS['unseen']       # every unseen variant is one ('' is not among them)
     rng = np.random.default_rng([seed, 1])
     for snr in NOISE_SNR_DB:
         for text in NEAR_COMMANDS:

@@ -2,7 +2,8 @@
 
 `mtrnn-lang som train --data DIR --out codec.npz [--holdout set1]` fits the
 maps on the training combinations only and prints their quality on the
-held-out ones; `mtrnn-lang train` does this as its first stage.
+held-out ones; `mtrnn-lang train` does this as its first stage (`language_code` in its
+--config YAML is --language-code here).
 """
 from __future__ import annotations
 
@@ -17,12 +18,14 @@ def add_arguments(parser):
     t.add_argument('--out', type=Path, required=True, help='codec file to write (.npz)')
     t.add_argument('--holdout', default='none', help='none, set1, set2 or set3: combinations kept out of training')
     t.add_argument('--dictionary', default='9x9', help='9x9 or 3x3 (default: 9x9)')
+    t.add_argument('--language-code', choices=['joint', 'factorised'], default='joint',
+                   help="joint: one 2-D map of verb and noun (the paper's, default); factorised: a map for each")
 
 
 def run(args) -> int:
     import numpy as np
 
-    from som_codec.codec import Codec
+    from som_codec.codec import Codec, CodecConfig
     from som_codec.layout import MODALITIES, STEP_DIM
 
     from ..demos.dataset import load
@@ -32,7 +35,7 @@ def run(args) -> int:
     train, test = ds.split(held_out(args.holdout, ds.dictionary) if args.holdout != 'none' else set())
     print(f'training SOMs on {len(train)} sequences ({len(test)} held out)')
     t0 = time.perf_counter()
-    codec = Codec.fit(train.steps)
+    codec = Codec.fit(train.steps, CodecConfig(language_code=args.language_code))
     print(f'trained in {time.perf_counter() - t0:.1f} s')
     check = test if len(test) else train
     x = check.steps.reshape(-1, STEP_DIM)[:: max(1, len(check) * 100 // 3000)].astype(np.float64)

@@ -34,15 +34,20 @@ def spoken_commands(group: str, seed: int = 0):
     dicts of text, verb, noun, voice, rate and snr (None: clean)."""
     from . import dictionary
     d = dictionary.load('9x9')
-    accents, variants = VOICE_GROUPS[group]
     rng = np.random.default_rng([seed, list(VOICE_GROUPS).index(group)])
     for snr in NOISE_SNR_DB:
         for verb, noun in itertools.product(d.verbs, d.nouns):
-            variant = variants[rng.integers(len(variants))]
-            voice = accents[rng.integers(len(accents))] + (f'+{variant}' if variant else '')
+            voice = draw_voice(group, rng)
             text = PHRASINGS[rng.integers(len(PHRASINGS))].format(verb=verb, noun=noun)
             yield dict(text=text, verb=verb, noun=noun, voice=voice, rate=int(RATES[rng.integers(len(RATES))]),
                        snr=snr)
+
+
+def draw_voice(group: str, rng: np.random.Generator) -> str:
+    """An espeak-ng voice of ``group``: one of its accents with one of its variants ('' : the accent's own)."""
+    accents, variants = VOICE_GROUPS[group]
+    variant = variants[rng.integers(len(variants))]
+    return accents[rng.integers(len(accents))] + (f'+{variant}' if variant else '')
 
 
 def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:

@@ -51,7 +51,17 @@ def load_checkpoint(path: str | Path) -> dict:
 def load_network(path: str | Path):
     """(network in eval mode, its SOM codec, the checkpoint's dict): what generation needs."""
     state = load_checkpoint(path)
-    return state['model_obj'].eval(), codec_from_arrays(state['codec_arrays']), state
+    model, codec = state['model_obj'].eval(), codec_from_arrays(state['codec_arrays'])
+    check_groups(model.config.io_groups, codec, path)
+    return model, codec, state
+
+
+def check_groups(io_groups, codec, where) -> None:
+    """Refuse a network whose IO softmax groups are not its codec's (``Codec.softmax_groups``)."""
+    if tuple(io_groups) != codec.softmax_groups:
+        raise ValueError(f'{where}: the network\'s IO groups {tuple(io_groups)} are not its codec\'s '
+                         f'{codec.softmax_groups} (trained before the factorised language code had a softmax per '
+                         f'part?); train it again with `mtrnn-lang train`')
 
 
 def ship_checkpoint(src: Path, dst: Path) -> Path:

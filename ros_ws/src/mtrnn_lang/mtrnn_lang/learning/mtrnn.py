@@ -34,7 +34,7 @@ from .bptt import BPTT, Workspace, minibatch
 class MTRNNConfig:
     """Network size and time constants (the paper's chosen setting is (tau_s, tau_f, Cs, Cf) = (70, 5, 50, 120))."""
 
-    io_groups: tuple = (64, 64, 576)   # SOM group sizes: language, vision, motor (softmax per group)
+    io_groups: tuple = (64, 64, 576)   # softmax group sizes (Codec.softmax_groups): language, vision, motor
     n_fast: int = 120                  # fast context units, Cf
     n_slow: int = 50                   # slow context units, Cs
     tau_io: float = 2.0                # IO time constant
@@ -42,11 +42,16 @@ class MTRNNConfig:
     tau_slow: float = 70.0             # slow context time constant
     init_range: float = 0.025          # weights start uniform in +-init_range
     feedback_rate: float = 0.1         # r in training (0 in generation)
-    command_every_step: bool = False   # the command (the first IO group, language) is input at every step:
+    command_every_step: bool = False   # the command (the first command_groups IO groups) is input at every step:
     #                                    its feedback rate is 1 in training and generation (the paper: first step only)
     command_groups: int = 1            # how many of the first IO groups code the command (2: a factorised code)
     per_sequence_init: int = 0         # > 0: this many learned initial states, one per training sequence
     seed: int = 0
+
+    def __post_init__(self):
+        if not 1 <= self.command_groups <= len(self.io_groups):
+            raise ValueError(f'command_groups must be between 1 and the {len(self.io_groups)} IO groups, not '
+                             f'{self.command_groups}')
 
     @property
     def n_io(self) -> int:
@@ -119,7 +124,7 @@ class MTRNN(nn.Module):
         return log_softmax_groups(u_io, self.groups)
 
     def feedback_rates(self, r: float):
-        """The feedback rate of each IO unit: ``r``, or with ``command_every_step`` 1 for the command's group."""
+        """The feedback rate of each IO unit: ``r``, or with ``command_every_step`` 1 for the command's groups."""
         if not self.config.command_every_step:
             return r
         rates = torch.full((self.config.n_io,), float(r))

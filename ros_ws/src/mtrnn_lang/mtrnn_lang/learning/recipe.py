@@ -31,6 +31,9 @@ from .training import TrainConfig, train
 CODEC = 'codec.npz'
 
 
+FROM_CODEC = {'io_groups', 'command_groups'}   # MTRNNConfig fields that ``prepare`` takes from the codec
+
+
 def codec_fields() -> set[str]:
     """The CodecConfig fields a YAML config may set: its plain ones (the maps' sizes are the recipe's)."""
     from som_codec.codec import CodecConfig
@@ -42,8 +45,11 @@ def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict,
 
     Raises ValueError naming every unknown field and the known ones.
     """
-    parts = ({f.name for f in dataclasses.fields(MTRNNConfig)}, {f.name for f in dataclasses.fields(TrainConfig)},
-             codec_fields())
+    parts = ({f.name for f in dataclasses.fields(MTRNNConfig)} - FROM_CODEC,
+             {f.name for f in dataclasses.fields(TrainConfig)}, codec_fields())
+    fixed = set(overrides) & FROM_CODEC
+    if fixed:
+        raise ValueError(f'{where}: {sorted(fixed)} follow from the SOM codec (set language_code instead)')
     unknown = set(overrides) - set().union(*parts)
     if unknown:
         raise ValueError(f'{where}: unknown fields {sorted(unknown)}; known: {sorted(set().union(*parts))}')
@@ -138,12 +144,13 @@ def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = 
     """Step 5: train the prepared network into ``out`` (resuming from its checkpoint, if it was made for the
     same split); the history. The checkpoint's meta records the split. ``validation`` (N, T, 43), normalised:
     sequences of the validation combinations, whose closed-loop RMS picks the epoch and stops training."""
-    from .checkpoint import CHECKPOINT
+    from .checkpoint import CHECKPOINT, check_groups
     from .rollout import rms_table
     path = Path(out) / CHECKPOINT
     if resume and path.exists():
         state = torch.load(path, map_location='cpu', weights_only=True)
         check_split((state.get('meta') or {}).get('split'), prepared.split, path, log)
+        check_groups(state['config'].get('io_groups', prepared.network.io_groups), prepared.codec, path)
     validate = None
     if validation is not None and len(validation):
         def validate(model):
