@@ -59,9 +59,9 @@ DEFAULT_THRESHOLD = 0.5     # = a grammar path CONF_CENTRE per speech frame from
 # the rival's path score below the command's (the scores ``Recognizer._decode`` returns).
 POSTERIOR_SCALE = 100.0
 # 0.95 = a margin of 294. On the 243 utterances of the tuning voices (seed 0, a draw apart from the model's), with
-# the adapted model: 211 exact and 3 wrong; at 0.88, 217 and 3, but "where is the ball" was heard as "raise
-# the ball" (verb 0.93). With the bundled model at 0.88, 127 exact and 13 wrong, against 143 and 56 before
-# the rivals' test.
+# the adapted model (then adapted to seeds 1-4): 211 exact and 3 wrong; at 0.88, 217 and 3, but "where is the
+# ball" was heard as "raise the ball" (verb 0.93). With the bundled model at 0.88, 127 exact and 13 wrong,
+# against 143 and 56 before the rivals' test.
 MIN_POSTERIOR = 0.95
 # Every senone scored in every frame (pocketsphinx's compallsen), so that the searches' scores compare: on
 # the tuning voices 127 exact and 13 wrong with it (CONF_CENTRE -7), 128 and 21 without (at its -3.5). Each
