@@ -110,9 +110,7 @@ class SOM(_Map):
     def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'SOM':
         """Train a map on ``data`` (n, dim)."""
         cfg = config or SomConfig()
-        x = np.asarray(data, dtype=np.float64)
-        if x.ndim != 2 or len(x) == 0:
-            raise ValueError(f'SOM data must be (n, dim) with n > 0, got shape {x.shape}')
+        x = _samples(data)
         rng = np.random.default_rng(cfg.seed)
         units = cfg.rows * cfg.cols
         weights = x[rng.choice(len(x), units, replace=len(x) < units)] + rng.normal(0, 1e-3, (units, x.shape[1]))
@@ -319,9 +317,7 @@ class FactorisedSOM(_Map):
     def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'FactorisedSOM':
         """One map of ``config``'s units in a row per column of ``data`` (n, dim), fitted on its distinct values."""
         cfg = config or SomConfig()
-        x = np.asarray(data, dtype=np.float64)
-        if x.ndim != 2 or len(x) == 0:
-            raise ValueError(f'SOM data must be (n, dim) with n > 0, got shape {x.shape}')
+        x = _samples(data)
         if cfg.rows * cfg.cols % x.shape[1]:
             raise ValueError(f'a factorised map shares its {cfg.rows}x{cfg.cols} units among {x.shape[1]} parts: '
                              f'give it a number of units that {x.shape[1]} divides')
@@ -363,6 +359,14 @@ def map_from_arrays(arrays, prefix: str = '', where: str = '') -> 'SOM | Factori
     """The map stored under ``prefix``: a FactorisedSOM where its parts are recorded, else a SOM."""
     kind = FactorisedSOM if f'{prefix}parts' in arrays else SOM
     return kind.from_arrays(arrays, prefix, where)
+
+
+def _samples(data) -> np.ndarray:
+    """A map's training data as (n, dim) float64, n > 0."""
+    x = np.asarray(data, dtype=np.float64)
+    if x.ndim != 2 or len(x) == 0:
+        raise ValueError(f'SOM data must be (n, dim) with n > 0, got shape {x.shape}')
+    return x
 
 
 def _kl_rows(p: np.ndarray, q: np.ndarray) -> np.ndarray:
