@@ -307,7 +307,7 @@ class FactorisedSOM(_Map):
 
     @property
     def shape(self) -> str:
-        return ' + '.join(f'{s.config.rows}x{s.config.cols}' for s in self.parts)
+        return ' + '.join(s.shape for s in self.parts)
 
     @property
     def softmax_groups(self) -> tuple[int, ...]:
@@ -337,12 +337,15 @@ class FactorisedSOM(_Map):
         return np.concatenate([s.decode(q, method, floor) for s, q in zip(self.parts, self._split(p))], axis=-1)
 
     def quantisation_error(self, x: np.ndarray) -> float:
-        x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
-        return float(np.mean([s.quantisation_error(x[:, [i]]) for i, s in enumerate(self.parts)]))
+        return self._mean_over_parts('quantisation_error', x)
 
     def topographic_error(self, x: np.ndarray) -> float:
+        return self._mean_over_parts('topographic_error', x)
+
+    def _mean_over_parts(self, metric: str, x: np.ndarray) -> float:
+        """The parts' ``metric`` (a SOM method), each on its own column of ``x``, averaged."""
         x = np.asarray(x, dtype=np.float64).reshape(-1, self.dim)
-        return float(np.mean([s.topographic_error(x[:, [i]]) for i, s in enumerate(self.parts)]))
+        return float(np.mean([getattr(s, metric)(x[:, [i]]) for i, s in enumerate(self.parts)]))
 
     def arrays(self, prefix: str = '') -> dict[str, np.ndarray]:
         arrays = {f'{prefix}parts': np.array(self.dim)}
