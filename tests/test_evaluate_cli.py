@@ -89,6 +89,8 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     found = json.loads((levers / 'small.json').read_text())
     assert found['changes'] == 'a small network for a test' and found['training']['epochs'] == 3
     assert found['data'] == str(data)
+    machine = found['training']['machine']                                    # where the time was measured
+    assert machine['cores'] >= 1 and machine['torch_threads'] >= 1 and machine['cpu']
     assert len(found['validation_pairs']) == 9 and ['touch', 'bus'] in found['validation_pairs']   # set 1's
     for key in ('own_predictions', 'feedback'):
         assert found[key]['total'] == 6 and set(found[key]['by_verb']) == {'touch'}
@@ -98,6 +100,7 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert 'held-out' not in (runs / 'lever_small.log').read_text()
     assert (runs / 'lever_small' / 'lever.yaml').read_text() == (levers / 'small.yaml').read_text()
     table = (levers / 'README.md').read_text()
+    assert f'min on {machine["cpu"]}, {machine["torch_threads"]} thread' in table
     assert '| small | a small network for a test |' in table and '| other | not measured in this test | not measured' \
         in table
     r = mtrnn_lang(*args, '--only', 'small', env=ros_env, timeout=60)

@@ -16,7 +16,7 @@ levers is written to LEVERS/README.md. A lever measured before (its JSON holds
 its YAML as it is) is not measured again; --again NAME trains and measures it
 anew, as does a lever whose YAML changed since its run folder was trained
 (RUNS/lever_NAME/lever.yaml).
-About 10-30 minutes per lever on 2 cores.
+Each lever takes minutes to an hour and more (the table gives its training time and the machine it ran on).
 """
 from __future__ import annotations
 
@@ -68,6 +68,7 @@ def run(args) -> int:
 
 def measure(name: str, args) -> int:
     """Train lever ``name`` with the `make train` recipe, then perform the validation combinations."""
+    from ..experiments.paper import machine
     from . import evaluate, options, train
     run_dir = args.runs / f'lever_{name}'
     log = args.runs / f'lever_{name}.log'
@@ -97,7 +98,7 @@ def measure(name: str, args) -> int:
         print(f'error: training {name} failed ({log})')
         return code
     found = {'lever': name, 'changes': description(config), 'config': config.read_text(), 'data': str(data),
-             'training': training_summary(run_dir)}
+             'training': {**training_summary(run_dir), 'machine': machine()}}
     for feedback in (False, True):
         report = args.runs / f'lever_{name}{"_feedback" if feedback else ""}.json'
         print(f'{name}: validation combinations in physics{" with measured feedback" if feedback else ""} ...',
@@ -141,6 +142,14 @@ def training_summary(run_dir: Path) -> dict:
     return {'epochs': int(rows[-1]['epoch']), 'seconds': float(rows[-1]['seconds'])} if rows else {}
 
 
+def where(machine: dict | None) -> str:
+    """' on CPU, N threads' for the table's time column ('' for a lever measured before machines were kept)."""
+    if not machine:
+        return ''
+    threads = machine['torch_threads']
+    return f' on {machine["gpu"] or machine["cpu"]}, {threads} thread{"s" if threads > 1 else ""}'
+
+
 def write_table(folder: Path, names: list[str]) -> None:
     """LEVERS/README.md: one row per measured lever, the baseline first."""
     from .docs import rate
@@ -156,7 +165,8 @@ def write_table(folder: Path, names: list[str]) -> None:
         failed = ' / '.join(str(why.get(k, '?')) for k in ('wrong verb', 'wrong place', 'near miss'))
         rows.append(f'| {name} | {r["changes"]} | {rate(own)} | {failed} | {rate(fed)} | '
                     f'{r["rms"]["validation"]["all"]:.4f} | {r["rms"]["trained"]["all"]:.4f} | '
-                    f'{r["epoch"]} of {r["training"]["epochs"]}, {r["training"]["seconds"] / 60:.0f} min |')
+                    f'{r["epoch"]} of {r["training"]["epochs"]}, {r["training"]["seconds"] / 60:.0f} min'
+                    f'{where(r["training"].get("machine"))} |')
     text = '\n'.join([
         '# Levers: what each change to the recipe does to the robot\'s behaviour',
         '',
@@ -168,7 +178,8 @@ def write_table(folder: Path, names: list[str]) -> None:
         'input; why the others failed as `evaluate` tells it (wrong verb: another verb\'s criterion held; wrong',
         'place: the hand never within 3 cm of the object; near miss: the rest).',
         'RMS is the closed-loop trajectory error in normalised joint units. The held-out set is not',
-        'measured here. Training time is wall time on the machine that ran it (2 cores, other work beside it).',
+        'measured here. Training time is wall time on the machine that ran it (named where it was kept; 2 cores,',
+        'other work beside it).',
         '',
         '| lever | change | physics, own predictions | failed: wrong verb / wrong place / near miss | '
         'physics, measured feedback | validation RMS | trained RMS | epoch kept, time |',
