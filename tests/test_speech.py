@@ -187,3 +187,18 @@ def test_the_near_commands_of_the_bench_are_not_commands_and_are_said_in_unseen_
     said = list(near_commands())
     assert len(said) == len(NEAR_COMMANDS) * len(NOISE_SNR_DB) and said == list(near_commands())
     assert {c['voice'].split('+')[0] for c in said} <= set(VOICE_GROUPS['unseen'][0])
+
+
+@needs_espeak
+def test_the_voice_bench_counts_a_right_command_that_the_recogniser_rejected_as_its_best_command_right(recognizer):
+    """speech.best_command_right: the best command found has the spoken verb and noun, accepted or not; a
+    recogniser that demands certainty it cannot have rejects the same utterances, and they still count."""
+    from mtrnn_lang.bench.speech import heard_commands, tally
+    parser = CommandParser(recognizer.dictionary)
+    said = [dict(text='lift the ball', verb='lift', noun='ball', voice='en-us', rate=160, snr=None),
+            dict(text='push the cup', verb='push', noun='cup', voice='en-us', rate=160, snr=None),
+            dict(text='what time is it', verb='lift', noun='ball', voice='en-us', rate=160, snr=None)]
+    normal = tally(heard_commands(recognizer, parser, said))['all']
+    assert normal == {'exact': 2, 'wrong': 0, 'rejected': 1, 'best_right': 2, 'total': 3}
+    never_sure = speech.Recognizer(recognizer.dictionary, min_posterior=1.01)
+    assert tally(heard_commands(never_sure, parser, said))['all'] == {**normal, 'exact': 0, 'rejected': 3}

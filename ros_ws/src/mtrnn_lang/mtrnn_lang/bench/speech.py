@@ -40,7 +40,8 @@ def near_commands(seed: int = 0):
 def heard_commands(recognizer, parser, commands, progress: bool = False) -> list[dict]:
     """Each spoken command (``spoken_commands``) recognised: the dict with 'outcome' added, 'exact' (the
     parser gets the spoken verb and noun), 'wrong' (accepted with another verb or noun) or 'rejected',
-    and 'heard' (the recogniser's reason)."""
+    'heard' (the recogniser's reason) and 'best_right' (the best command the recogniser found, accepted or
+    not, has the spoken verb and noun: what no confidence test can add to)."""
     from tqdm import tqdm
 
     from ..language.speech import to_model_audio
@@ -48,7 +49,10 @@ def heard_commands(recognizer, parser, commands, progress: bool = False) -> list
     for i, c in enumerate(tqdm(list(commands), unit='utterance', disable=not progress, dynamic_ncols=True)):
         audio = in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=i)
         result = recognizer.recognise(audio)
-        results.append({**c, 'outcome': outcome(parser, result, c['verb'], c['noun']), 'heard': result.reason})
+        best = parser.parse(result.heard) if result.heard else None
+        results.append({**c, 'outcome': outcome(parser, result, c['verb'], c['noun']), 'heard': result.reason,
+                        'best_right': bool(best and best.accepted and
+                                           (best.verb_word, best.noun_word) == (c['verb'], c['noun']))})
     return results
 
 
@@ -62,9 +66,10 @@ def outcome(parser, result, verb: str, noun: str) -> str:
 
 
 def tally(results: list[dict]) -> dict:
-    """{'all': {'exact', 'wrong', 'rejected', 'total'}, and the same for 'clean', '20 dB', '10 dB'}."""
+    """{'all': {'exact', 'wrong', 'rejected', 'best_right', 'total'}, and the same for 'clean', '20 dB', '10 dB'}."""
     def count(rs):
-        return {**{k: sum(r['outcome'] == k for r in rs) for k in ('exact', 'wrong', 'rejected')}, 'total': len(rs)}
+        return {**{k: sum(r['outcome'] == k for r in rs) for k in ('exact', 'wrong', 'rejected')},
+                'best_right': sum(r['best_right'] for r in rs), 'total': len(rs)}
     out = {'all': count(results)}
     for snr in NOISE_SNR_DB:
         out['clean' if snr is None else f'{snr} dB'] = count([r for r in results if r['snr'] == snr])
@@ -94,7 +99,8 @@ def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
 
 
 def speech_figures() -> list[Figure]:
-    """speech.voices_exact, speech.wrong_commands and speech.rejected over many voices and noise levels;
+    """speech.voices_exact, speech.wrong_commands, speech.rejected and speech.best_command_right over many voices
+    and noise levels;
     speech.command_accuracy (two en-us voices) and speech.false_commands."""
     from ..language import dictionary
     from ..language.command_parser import CommandParser
@@ -141,7 +147,7 @@ def speech_figures() -> list[Figure]:
         heard[model] = tally(heard_commands(r, parser, spoken_commands('unseen')))
         for level, c in heard[model].items():
             print(f'  {model} model, {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, '
-                  f'rejected {c["rejected"]}')
+                  f'rejected {c["rejected"]}; best command right {c["best_right"]}')
     unseen, bundled = heard[recognizer.acoustic], heard['bundled']['all']
     for m in misses:
         print(f'  missed {m}')
@@ -158,6 +164,10 @@ def speech_figures() -> list[Figure]:
                    f'{every["wrong"]}/{where}, accepted with the wrong verb or noun'),
             Figure('speech.rejected', 100.0 * every['rejected'] / every['total'], '%', '',
                    f'{every["rejected"]}/{where}, rejected (say it again)'),
+            Figure('speech.best_command_right', 100.0 * every['best_right'] / every['total'], '%', '',
+                   f'{every["best_right"]}/{where}: the best command the recogniser found has the spoken verb and '
+                   f'noun, accepted or not (the acoustic model\'s ceiling for voices_exact; '
+                   f'{every["best_right"] - every["exact"]} of them rejected)'),
             Figure('speech.voices_exact_bundled', 100.0 * bundled['exact'] / bundled['total'], '%', '',
                    f'{bundled["exact"]}/{bundled["total"]} of the same utterances with pocketsphinx\'s own model '
                    f'(acoustic: bundled; {bundled["wrong"]} wrong, {bundled["rejected"]} rejected); the figures '
