@@ -49,17 +49,21 @@ def heard_commands(recognizer, parser, commands, progress: bool = False) -> list
     for i, c in enumerate(tqdm(list(commands), unit='utterance', disable=not progress, dynamic_ncols=True)):
         audio = in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=i)
         result = recognizer.recognise(audio)
-        best = parser.parse(result.heard) if result.heard else None
         results.append({**c, 'outcome': outcome(parser, result, c['verb'], c['noun']), 'heard': result.reason,
-                        'best_right': bool(best and best.accepted and
-                                           (best.verb_word, best.noun_word) == (c['verb'], c['noun']))})
+                        'best_right': judged(parser, result.heard, c['verb'], c['noun']) == 'exact'})
     return results
 
 
 def outcome(parser, result, verb: str, noun: str) -> str:
     """'exact' (the parser gets ``verb`` and ``noun`` from what was heard), 'wrong' (accepted with another verb
     or noun) or 'rejected'."""
-    parsed = parser.parse(result.text) if result.text else None
+    return judged(parser, result.text, verb, noun)
+
+
+def judged(parser, text: str | None, verb: str, noun: str) -> str:
+    """'exact' (the parser gets ``verb`` and ``noun`` from ``text``), 'wrong' (another verb or noun) or
+    'rejected' (no text, or not a command)."""
+    parsed = parser.parse(text) if text else None
     if parsed is None or not parsed.accepted:
         return 'rejected'
     return 'exact' if (parsed.verb_word, parsed.noun_word) == (verb, noun) else 'wrong'
