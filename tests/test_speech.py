@@ -50,6 +50,30 @@ def test_grammar_comes_from_the_dictionary(tmp_path):
     assert speech.missing_words(dictionary.load('9x9')) == []
 
 
+def test_accent_variants_drop_an_r_no_vowel_follows_and_broaden_the_a_of_grasp():
+    """England's pronunciations that CMUdict lacks: no R before a consonant or at the end, ER at the end
+    said AH, AE said AA before S+P (grasp); an R before a vowel stays (tractor's, grasp's)."""
+    assert speech.accent_variants('K AA R') == ['K AA']                          # car
+    assert speech.accent_variants('HH AE M ER') == ['HH AE M AH']                # hammer
+    assert speech.accent_variants('T R AE K T ER') == ['T R AE K T AH']          # tractor
+    assert speech.accent_variants('G R AE S P') == ['G R AA S P']                # grasp
+    assert speech.accent_variants('K AH P') == [] and speech.accent_variants('R IY CH') == []
+    words = speech.grammar_words(dictionary.load('9x9'))
+    assert {'car', 'grasp', 'slide', 'left', 'up', 'the', 'please'} <= set(words) and 'robot' not in words
+
+
+@needs_espeak
+def test_a_word_heard_in_its_accent_variant_is_the_word():
+    """The grammar takes "car(2)" (K AA) beside "car"; what comes back is "car", and the variant is in the
+    decoder only when asked for (`listen --accent-variants`; not the default)."""
+    d = dictionary.load('9x9')
+    with_variants = speech.Recognizer(d, variants=True)
+    assert with_variants.decoder.lookup_word('car(2)') == 'K AA'
+    assert speech.Recognizer(d).decoder.lookup_word('car(2)') is None          # the default: none
+    heard = with_variants.recognise(speech.to_model_audio(*speak('push the car', 'en-gb-x-rp', 160)))
+    assert heard.text == 'push the car' and '(' not in heard.heard
+
+
 def test_resampling_and_channels_are_converted(tmp_path):
     for rate, channels, width in ((44100, 2, 2), (8000, 1, 1), (16000, 1, 2), (22050, 3, 2)):
         x = 10000 * np.sin(2 * np.pi * 440 * np.arange(rate) / rate)
@@ -187,6 +211,9 @@ def test_the_near_commands_of_the_bench_are_not_commands_and_are_said_in_unseen_
     said = list(near_commands())
     assert len(said) == len(NEAR_COMMANDS) * len(NOISE_SNR_DB) and said == list(near_commands())
     assert {c['voice'].split('+')[0] for c in said} <= set(VOICE_GROUPS['unseen'][0])
+    tuning = list(near_commands(group='validation'))                         # `listen --voices validation`
+    assert {c['voice'].split('+')[0] for c in tuning} <= set(VOICE_GROUPS['validation'][0])
+    assert [c['text'] for c in tuning] == [c['text'] for c in said]
 
 
 @needs_espeak

@@ -5,7 +5,7 @@ import itertools
 
 import numpy as np
 
-from ..language.voices import NOISE_SNR_DB, PHRASINGS, RATES, VOICE_GROUPS, in_noise, speak, spoken_commands
+from ..language.voices import NOISE_SNR_DB, PHRASINGS, RATES, VOICE_GROUPS, draw_voice, in_noise, speak, spoken_commands
 from . import Figure
 
 # Two speaking rates of espeak-ng's US English voice (words per minute).
@@ -27,14 +27,20 @@ NEAR_COMMANDS = (
     'touch the bowl', 'pull the cart')
 
 
-def near_commands(seed: int = 0):
-    """Each of NEAR_COMMANDS once per noise level in an unseen voice and rate: dicts of text, voice, rate, snr."""
-    accents, variants = VOICE_GROUPS['unseen']       # every unseen variant is one ('' is not among them)
-    rng = np.random.default_rng([seed, 1])
+def near_commands(seed: int = 0, group: str = 'unseen'):
+    """Each of NEAR_COMMANDS once per noise level in a voice and rate of ``group`` (the bench's: 'unseen'):
+    dicts of text, voice, rate, snr."""
+    rng = np.random.default_rng([seed, 1] if group == 'unseen' else [seed, 1, list(VOICE_GROUPS).index(group)])
     for snr in NOISE_SNR_DB:
         for text in NEAR_COMMANDS:
-            voice = f'{accents[rng.integers(len(accents))]}+{variants[rng.integers(len(variants))]}'
+            voice = draw_voice(group, rng) if group != 'unseen' else _unseen_voice(rng)
             yield dict(text=text, voice=voice, rate=int(RATES[rng.integers(len(RATES))]), snr=snr)
+
+
+def _unseen_voice(rng) -> str:
+    # The bench's draw, kept as it was so that its figures stay comparable (every unseen variant is one).
+    accents, variants = VOICE_GROUPS['unseen']
+    return f'{accents[rng.integers(len(accents))]}+{variants[rng.integers(len(variants))]}'
 
 
 def heard_commands(recognizer, parser, commands, progress: bool = False) -> list[dict]:
@@ -77,6 +83,18 @@ def tally(results: list[dict]) -> dict:
     out = {'all': count(results)}
     for snr in NOISE_SNR_DB:
         out['clean' if snr is None else f'{snr} dB'] = count([r for r in results if r['snr'] == snr])
+    return out
+
+
+def near_heard(recognizer, commands) -> list[str]:
+    """The near commands (``near_commands``) that ``recognizer`` accepted, each as "'TEXT' (VOICE, NOISE) -> HEARD"."""
+    from ..language.speech import to_model_audio
+    out = []
+    for i, c in enumerate(commands):
+        result = recognizer.recognise(in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'],
+                                               seed=i))
+        if result.accepted:
+            out.append(f'{c["text"]!r} ({c["voice"]}, {c["snr"] or "clean"}) -> {result.text!r}')
     return out
 
 
@@ -136,12 +154,7 @@ def speech_figures() -> list[Figure]:
             false.append(f'{name} -> {result.text!r}')
     voices = ', '.join(f'espeak-ng -v {v} -s {s}' for v, s in VOICES)
     print(f'speech voices: {voices}')
-    near = []
-    for i, c in enumerate(near_commands()):
-        result = recognizer.recognise(in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'],
-                                               seed=i))
-        if result.accepted:
-            near.append(f'{c["text"]!r} ({c["voice"]}, {c["snr"] or "clean"}) -> {result.text!r}')
+    near = near_heard(recognizer, near_commands())
     accents, variants = VOICE_GROUPS['unseen']
     print(f'speech, unseen voices ({", ".join(accents)} with variants {", ".join(variants)}; rates '
           f'{RATES[0]}-{RATES[-1]}; {", ".join(PHRASINGS)}):')

@@ -7,6 +7,13 @@ the command parser's answer printed, as `send` does; when no parser answers
 within --wait seconds, listen starts one of its own for as long as it runs
 (--no-parser: print what was heard only).
 
+With --voices GROUP it tunes instead: the 81 commands, clean and in noise at 20 and
+10 dB, spoken in that group's espeak-ng voices (VOICE_GROUPS: tuning, validation,
+adaptation), and commands with a word the dictionary lacks ("push the chair"),
+recognised and counted (exact, wrong, rejected; the near commands accepted). The
+recogniser's settings are chosen on these; the unseen voices are the bench's
+(`mtrnn-lang bench --only speech`) and not offered here.
+
 Exit status (file): 0 accepted, 1 not heard as a command or rejected, 2 no parser or unreadable file.
 """
 from __future__ import annotations
@@ -18,6 +25,7 @@ from pathlib import Path
 
 
 def add_arguments(parser):
+    from ..language import speech
     from ..language.speech import DEFAULT_THRESHOLD, MIN_POSTERIOR
     parser.add_argument('file', nargs='?', type=Path, metavar='FILE.wav',
                         help='PCM WAV, any rate and channel count (default: the microphone)')
@@ -37,6 +45,18 @@ def add_arguments(parser):
     parser.add_argument('--timeout', type=float, default=30.0,
                         help='seconds to wait for the parser\'s answer (default: %(default)s)')
     parser.add_argument('--no-parser', action='store_true', help='only print what was heard')
+    parser.add_argument('--accent-variants', action='store_true', default=speech.ACCENT_VARIANTS,
+                        help="also the pronunciations of England's accents that CMUdict (US English) lacks "
+                             "(car K AA, grasp G R AA S P); measured on the validation voices, not adopted")
+    parser.add_argument('--voices', choices=TUNING_GROUPS, default=None,
+                        help='count the commands spoken in these espeak-ng voices (needs espeak-ng) instead of '
+                             'listening')
+    parser.add_argument('--json', type=Path, default=None, metavar='OUT.json',
+                        help='with --voices: also write the counts and every utterance\'s outcome here')
+
+
+#: The voice groups settings may be chosen on (``voices.VOICE_GROUPS`` less the bench's 'unseen').
+TUNING_GROUPS = ('tuning', 'validation', 'adaptation')
 
 
 def run(args) -> int:
@@ -46,10 +66,13 @@ def run(args) -> int:
         recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
                                        speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
                                        speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior,
-                                       args.acoustic or speech.DEFAULT_ACOUSTIC)
+                                       args.acoustic or speech.DEFAULT_ACOUSTIC,
+                                       variants=args.accent_variants)
     except acoustic.AdaptationError as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    if args.voices:
+        return _voices(recognizer, args.voices, args.json)
     if args.file is not None:
         try:
             results = [recognizer.recognise_file(args.file)]
@@ -67,6 +90,39 @@ def run(args) -> int:
             code = 0 if r.accepted else 1
         return code
     return _with_parser(args, results)
+
+
+def _voices(recognizer, group: str, out: Path | None) -> int:
+    import json
+    import shutil
+
+    from ..bench.speech import heard_commands, near_commands, near_heard, tally
+    from ..language.command_parser import CommandParser
+    from ..language.voices import VOICE_GROUPS, spoken_commands
+    if shutil.which('espeak-ng') is None:
+        print('error: --voices needs espeak-ng (apt-get install espeak-ng; `make setup` does it as root)',
+              file=sys.stderr)
+        return 2
+    accents, variants = VOICE_GROUPS[group]
+    print(f'{group} voices: {", ".join(accents)} with variants {", ".join(v or "(own)" for v in variants)}; '
+          f'acoustic model {recognizer.acoustic}', flush=True)
+    results = heard_commands(recognizer, CommandParser(recognizer.dictionary), spoken_commands(group),
+                             progress=True)
+    counts = tally(results)
+    for level, c in counts.items():
+        print(f'  {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, rejected {c["rejected"]}; '
+              f'best command right {c["best_right"]}')
+    for r in results:
+        if r['outcome'] != 'exact':
+            print(f'  {r["outcome"]}: {r["text"]!r} ({r["voice"]}, {r["rate"]} wpm, {r["snr"] or "clean"}): '
+                  f'{r["heard"]}')
+    near = near_heard(recognizer, near_commands(group=group))
+    print(f'  near commands accepted: {len(near)}' + ''.join(f'\n    {n}' for n in near))
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({'group': group, 'acoustic': str(recognizer.acoustic), 'counts': counts,
+                                   'near_accepted': near, 'utterances': results}, indent=1) + '\n')
+    return 0
 
 
 def _heard(r) -> str:

@@ -70,6 +70,13 @@ ALL_SENONES = True
 # The acoustic model (``acoustic.model_dir``): 'adapted' (the bundled model adapted to the tuning voices),
 # 'bundled' (pocketsphinx's own), or a folder made by `mtrnn-lang adapt-speech`.
 DEFAULT_ACOUSTIC = 'adapted'
+# Each grammar word also in the pronunciations of England's accents that CMUdict lacks (``accent_variants``):
+# off. On the validation voices (`mtrnn-lang listen --voices validation [--accent-variants]`) 210 exact, 2 wrong
+# and the best command right for 233 with them, against 211, 2 and 235 without: car's K AA is nearer cup's
+# K AH P, and cup and car were confused more often. Without car's (hammer's, tractor's and grasp's only),
+# 209, 1 and 234. The acoustic model, adapted to the same accents, has learnt their vowels already.
+ACCENT_VARIANTS = False
+ALTERNATIVE = re.compile(r'\(\d+\)')   # CMUdict's mark of a word's second, third ... pronunciation
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
 SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
 # The phone set of the bundled model (CMUdict's 39 phones); the phone loop uses one pseudo-word per phone.
@@ -271,6 +278,38 @@ def pronunciation(word: str) -> str | None:
     return ' '.join(prons[p][0] for p in best) if best else None
 
 
+#: Vowels of CMUdict's phone set (``PHONES``).
+VOWELS = frozenset('AA AE AH AO AW AY EH ER EY IH IY OW OY UH UW'.split())
+#: The consonants after which British English accents say the "broad A" of "grasp" and "bath" (AA for AE).
+BROAD_A_BEFORE = (('S', 'P'), ('S', 'T'), ('S', 'K'), ('F',), ('TH',), ('N', 'T'), ('N', 'S'))
+
+
+def accent_variants(phones: str) -> list[str]:
+    """Pronunciations of a word in the accents of England that CMUdict (US English) lacks, from its own:
+    non-rhotic (no R unless a vowel follows: car K AA, hammer HH AE M AH, tractor T R AE K T AH) and with the
+    broad A before S+P/T/K, F, TH, N+T/S (grasp G R AA S P). Each variant once, without ``phones`` itself."""
+    p = phones.split()
+    no_r = [x for i, x in enumerate(p)
+            if not (x == 'R' and i > 0 and p[i - 1] in VOWELS and (i + 1 == len(p) or p[i + 1] not in VOWELS))]
+    non_rhotic = [('AH' if x == 'ER' and i == len(no_r) - 1 else x) for i, x in enumerate(no_r)]
+    broad = [('AA' if x == 'AE' and any(tuple(p[i + 1:i + 1 + len(c)]) == c for c in BROAD_A_BEFORE) else x)
+             for i, x in enumerate(p)]
+    out = []
+    for v in (non_rhotic, broad):
+        text = ' '.join(v)
+        if text != phones and text not in out:
+            out.append(text)
+    return out
+
+
+def grammar_words(d: Dictionary) -> list[str]:
+    """The single words of the commands' grammar (``jsgf_grammar``): the verbs', nouns' and synonyms' words
+    and the spoken fillers."""
+    phrases = [*spoken_phrases(d, 'verb'), *spoken_phrases(d, 'noun'),
+               *(w for words in SPOKEN_FILLERS.values() for w in words if w in d.fillers)]
+    return sorted({w for phrase in phrases for w in phrase.split()})
+
+
 def missing_words(d: Dictionary) -> list[str]:
     """Words of the dictionary the recogniser has no pronunciation for."""
     return sorted({w for phrase in d.vocabulary() for w in phrase.split() if pronunciation(w) is None})
@@ -282,7 +321,8 @@ class Recognizer:
     """Recognises one utterance at a time against the dictionary's grammar."""
 
     def __init__(self, dictionary: Dictionary, threshold: float = DEFAULT_THRESHOLD,
-                 min_posterior: float = MIN_POSTERIOR, acoustic: str | Path = DEFAULT_ACOUSTIC):
+                 min_posterior: float = MIN_POSTERIOR, acoustic: str | Path = DEFAULT_ACOUSTIC,
+                 variants: bool = ACCENT_VARIANTS):
         import pocketsphinx
 
         from .acoustic import model_dir
@@ -305,6 +345,12 @@ class Recognizer:
         known = _cmudict()
         extra = [(w, pronunciation(w)) for phrase in dictionary.vocabulary() for w in phrase.split()
                  if w not in known]
+        if variants:   # "car(2)" K AA beside CMUdict's "car" K AA R: the grammar takes either
+            for w in grammar_words(dictionary):
+                prons = known.get(w) or [pronunciation(w)]
+                new = [v for pron in prons for v in accent_variants(pron) if v not in prons]
+                extra += [(f'{w}({len(prons) + i + 1})', v)
+                          for i, v in enumerate(dict.fromkeys(new))]
         extra += [(f'ph_{p.lower()}', p) for p in PHONES]
         for i, (word, phones) in enumerate(extra):
             self.decoder.add_word(word, phones, i == len(extra) - 1)
@@ -415,7 +461,9 @@ class Recognizer:
         # The path score (acoustic and grammar, normalised per frame by the search) comes back as a
         # probability in pocketsphinx's log domain; take the log again.
         score = self._logmath.log(hyp.score) if hyp.score > 0 else -1e12
-        return hyp.hypstr, float(score), [(s.word, s.start_frame, s.end_frame) for s in d.seg()]
+        # A word said in one of its variants ("car(2)") stands for the word.
+        return (ALTERNATIVE.sub('', hyp.hypstr), float(score),
+                [(ALTERNATIVE.sub('', s.word), s.start_frame, s.end_frame) for s in d.seg()])
 
 
 def _logistic(z: float) -> float:
