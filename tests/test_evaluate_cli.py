@@ -115,3 +115,17 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     r = mtrnn_lang(*args, '--only', 'small', env=ros_env, timeout=600)
     assert r.returncode == 0 and 'the lever changed' in r.stdout and 'trained anew' in r.stdout, r.stdout + r.stderr
     assert json.loads((levers / 'small.json').read_text())['training']['epochs'] == 2
+    # An ensemble lever trains nothing of its own: its unmeasured member is measured first, then the members'
+    # networks act as one, measured as any lever.
+    (levers / 'small_seed_1.yaml').write_text('# another seed\nn_fast: 10\nn_slow: 4\nepochs: 2\nseed: 1\n')
+    (levers / 'both.yaml').write_text('# the two as one\nmembers: [small, small_seed_1]\n')
+    r = mtrnn_lang(*args, '--only', 'both', env=ros_env, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert (levers / 'small_seed_1.json').exists() and 'the ensemble of small, small_seed_1' in r.stdout
+    both = json.loads((levers / 'both.json').read_text())
+    assert both['epoch'].count('+') == 1 and both['training']['epochs'] == '2+2'
+    assert both['training']['members'] == ['small', 'small_seed_1'] and both['own_predictions']['total'] == 6
+    assert '| both | the two as one |' in (levers / 'README.md').read_text()
+    (levers / 'bad.yaml').write_text('# one member\nmembers: [small]\n')
+    r = mtrnn_lang(*args, '--only', 'bad', env=ros_env, timeout=60)
+    assert r.returncode == 2 and 'two lever names or more' in r.stdout, r.stdout

@@ -3,7 +3,9 @@
 Each lever is a YAML file of MTRNNConfig/TrainConfig fields (and language_code) in LEVERS
 (default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
 first comment line says what it changes; a `data:` field trains it on another
-recording than --data (e.g. one made with `record --repeats K`). For each
+recording than --data (e.g. one made with `record --repeats K`); a `members:`
+list of other levers trains nothing: the lever is their networks acting as one
+(an ensemble, ``learning.ensemble``), each member measured first. For each
 lever: train with the `make train` recipe (set 1 and its nine validation combinations held out,
 early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
 interrupted training; then perform the validation combinations at all six
@@ -84,21 +86,27 @@ def measure(name: str, args) -> int:
     if not data.is_dir():
         print(f'error: lever {name} trains on {data}, which is not recorded (mtrnn-lang record --out {data})')
         return 2
-    run_dir.mkdir(parents=True, exist_ok=True)
-    recorded.write_text(config.read_text())
-    fields_file = run_dir / 'lever_fields.yaml'     # the lever's fields, as train --config takes them
-    fields_file.write_text(yaml.safe_dump(fields))
-    print(f'{name}: training on {data} into {run_dir} (log {log}) ...', flush=True)
-    with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = train.run(options(   # the Makefile's `train` recipe; a lever's own epochs win
-            train, data=data, out=run_dir, holdout=HOLDOUT, validation='auto', config=fields_file,
-            epochs=None if 'epochs' in fields else EPOCHS, stop_relative=STOP_RELATIVE,
-            resume=(run_dir / 'checkpoint.pt').exists()))
-    if code:
-        print(f'error: training {name} failed ({log})')
-        return code
+    if 'members' in fields:
+        code, training = assemble(name, fields, run_dir, args)
+        if code:
+            return code
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        recorded.write_text(config.read_text())
+        fields_file = run_dir / 'lever_fields.yaml'     # the lever's fields, as train --config takes them
+        fields_file.write_text(yaml.safe_dump(fields))
+        print(f'{name}: training on {data} into {run_dir} (log {log}) ...', flush=True)
+        with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            code = train.run(options(   # the Makefile's `train` recipe; a lever's own epochs win
+                train, data=data, out=run_dir, holdout=HOLDOUT, validation='auto', config=fields_file,
+                epochs=None if 'epochs' in fields else EPOCHS, stop_relative=STOP_RELATIVE,
+                resume=(run_dir / 'checkpoint.pt').exists()))
+        if code:
+            print(f'error: training {name} failed ({log})')
+            return code
+        training = {**training_summary(run_dir), 'machine': machine()}
     found = {'lever': name, 'changes': description(config), 'config': config.read_text(), 'data': str(data),
-             'training': {**training_summary(run_dir), 'machine': machine()}}
+             'training': training}
     for feedback in (False, True):
         report = args.runs / f'lever_{name}{"_feedback" if feedback else ""}.json'
         print(f'{name}: validation combinations in physics{" with measured feedback" if feedback else ""} ...',
@@ -119,6 +127,46 @@ def measure(name: str, args) -> int:
     print(f'{name}: validation {physics["achieved"]}/{physics["total"]}, with measured feedback '
           f'{found["feedback"]["achieved"]}/{found["feedback"]["total"]}', flush=True)
     return 0
+
+
+def assemble(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
+    """Lever ``name``'s ensemble of its member levers (each measured first, where it was not) into
+    RUN/best.pt, with the first member's run.json: (exit code, the training summary: the members' epochs
+    and seconds together)."""
+    from ..learning.checkpoint import selected
+    from ..learning.ensemble import save_ensemble
+    members = list(fields.pop('members'))
+    if fields or len(members) < 2 or not all(isinstance(m, str) for m in members):
+        print(f'error: lever {name}: an ensemble\'s YAML holds `members:` (two lever names or more) and nothing '
+              f'else, got members {members} and {sorted(fields)}')
+        return 2, {}
+    missing = [m for m in members if not (args.levers / f'{m}.yaml').exists()]
+    if missing:
+        print(f'error: lever {name}: no member lever {", ".join(missing)} in {args.levers}')
+        return 2, {}
+    for m in members:                   # measured, and its network still there
+        trained = selected(args.runs / f'lever_{m}').exists()
+        if not measured(args.levers, m) or m in args.again or not trained:
+            code = measure(m, args)
+            if code:
+                return code, {}
+    runs = [args.runs / f'lever_{m}' for m in members]
+    infos = [json.loads((r / 'run.json').read_text()) for r in runs]
+    for m, info in zip(members[1:], infos[1:]):
+        if (info['holdout'], info.get('validation_pairs')) != (infos[0]['holdout'], infos[0].get('validation_pairs')):
+            print(f'error: lever {name}: {m} held out other combinations than {members[0]}')
+            return 2, {}
+    if run_dir.exists():
+        shutil.rmtree(run_dir)          # an ensemble is rebuilt from its members, never resumed
+    run_dir.mkdir(parents=True)
+    print(f'{name}: the ensemble of {", ".join(members)} into {run_dir} ...', flush=True)
+    save_ensemble([selected(r) for r in runs], run_dir / 'best.pt')
+    (run_dir / 'run.json').write_text(json.dumps(infos[0], indent=1) + '\n')
+    (run_dir / LEVER_FILE).write_text((args.levers / f'{name}.yaml').read_text())
+    trained = [json.loads((args.levers / f'{m}.json').read_text())['training'] for m in members]
+    return 0, {'epochs': '+'.join(str(t['epochs']) for t in trained),
+               'seconds': sum(t['seconds'] for t in trained), 'machine': trained[0].get('machine'),
+               'members': members}
 
 
 def measured(folder: Path, name: str) -> bool:

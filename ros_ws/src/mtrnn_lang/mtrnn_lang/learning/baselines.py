@@ -146,8 +146,12 @@ def build(kind: str, reference: MTRNNConfig) -> nn.Module:
 
 
 def from_config(d: dict) -> nn.Module:
-    """Rebuild a model from the config dict a checkpoint holds (an MTRNN's has no 'kind')."""
+    """Rebuild a model from the config dict a checkpoint holds (an MTRNN's has no 'kind'; an ensemble's
+    lists its members', ``ensemble``)."""
     d = dict(d)
+    if d.get('kind') == 'ensemble':
+        from .ensemble import Ensemble
+        return Ensemble([from_config(m) for m in d['members']])
     d['io_groups'] = tuple(d['io_groups'])
     if d.get('kind') in ('lstm', 'gru'):
         return GatedRNN(GatedConfig(**d))
