@@ -126,6 +126,12 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert both['epoch'].count('+') == 1 and both['training']['epochs'] == '2+2'
     assert both['training']['members'] == ['small', 'small_seed_1'] and both['own_predictions']['total'] == 6
     assert '| both | the two as one |' in (levers / 'README.md').read_text()
+    # The network at the end of a lever's training, not the one of lowest validation RMS.
+    (levers / 'last.yaml').write_text('# the last network\ntrained_as: small\nkeep: last\n')
+    r = mtrnn_lang(*args, '--only', 'last', env=ros_env, timeout=600)
+    assert r.returncode == 0 and 'the last network of small' in r.stdout, r.stdout + r.stderr
+    last = json.loads((levers / 'last.json').read_text())
+    assert last['epoch'] == 2 and last['training']['trained_as'] == 'small' and last['training']['keep'] == 'last'
     (levers / 'bad.yaml').write_text('# one member\nmembers: [small]\n')
     r = mtrnn_lang(*args, '--only', 'bad', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'two lever names or more' in r.stdout, r.stdout

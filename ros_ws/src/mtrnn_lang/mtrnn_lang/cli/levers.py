@@ -3,9 +3,12 @@
 Each lever is a YAML file of MTRNNConfig/TrainConfig fields (and language_code) in LEVERS
 (default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
 first comment line says what it changes; a `data:` field trains it on another
-recording than --data (e.g. one made with `record --repeats K`); a `members:`
-list of other levers trains nothing: the lever is their networks acting as one
-(an ensemble, ``learning.ensemble``), each member measured first. For each
+recording than --data (e.g. one made with `record --repeats K`). A lever may
+train nothing of its own and reuse other levers' trainings: `trained_as: NAME`
+(that lever's network) or `members: [NAME, ...]` (their networks acting as one,
+an ensemble: learning/ensemble.py), with `keep: last` the network at the end of
+each training instead of the one with the lowest validation RMS; those levers
+are measured first. For each
 lever: train with the `make train` recipe (set 1 and its nine validation combinations held out,
 early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
 interrupted training; then perform the validation combinations at all six
@@ -86,8 +89,8 @@ def measure(name: str, args) -> int:
     if not data.is_dir():
         print(f'error: lever {name} trains on {data}, which is not recorded (mtrnn-lang record --out {data})')
         return 2
-    if 'members' in fields:
-        code, training = assemble(name, fields, run_dir, args)
+    if any(f in fields for f in BORROWING):
+        code, training = borrow(name, fields, run_dir, args)
         if code:
             return code
     else:
@@ -129,44 +132,58 @@ def measure(name: str, args) -> int:
     return 0
 
 
-def assemble(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
-    """Lever ``name``'s ensemble of its member levers (each measured first, where it was not) into
-    RUN/best.pt, with the first member's run.json: (exit code, the training summary: the members' epochs
-    and seconds together)."""
-    from ..learning.checkpoint import selected
+#: Lever fields that reuse other levers' trainings instead of training (``borrow``).
+BORROWING = ('members', 'trained_as', 'keep')
+
+
+def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
+    """Lever ``name``'s network made from other levers' trainings, into RUN/best.pt with their run.json:
+    ``trained_as: NAME`` (that lever's network) or ``members: [NAME, ...]`` (their networks as one,
+    ``learning.ensemble``), each kept at its lowest validation RMS (RUN/best.pt) or, with ``keep: last``,
+    at the end of its training (RUN/checkpoint.pt). Each of those levers is measured first where it was
+    not. (exit code, the training summary: their epochs and seconds together)."""
+    from ..learning.checkpoint import BEST, CHECKPOINT, selected, ship_checkpoint
     from ..learning.ensemble import save_ensemble
-    members = list(fields.pop('members'))
-    if fields or len(members) < 2 or not all(isinstance(m, str) for m in members):
-        print(f'error: lever {name}: an ensemble\'s YAML holds `members:` (two lever names or more) and nothing '
-              f'else, got members {members} and {sorted(fields)}')
+    members, base, keep = fields.pop('members', None), fields.pop('trained_as', None), fields.pop('keep', 'best')
+    names = list(members) if members is not None else [base] if base is not None else []
+    if (fields or keep not in ('best', 'last') or (members is not None) == (base is not None)
+            or not all(isinstance(m, str) for m in names) or (members is not None and len(names) < 2)):
+        print(f'error: lever {name}: a lever made of other levers\' trainings holds `trained_as: NAME` or '
+              f'`members:` (two lever names or more), `keep: best` or `last`, and nothing else; got '
+              f'members {members}, trained_as {base}, keep {keep} and {sorted(fields)}')
         return 2, {}
-    missing = [m for m in members if not (args.levers / f'{m}.yaml').exists()]
+    missing = [m for m in names if not (args.levers / f'{m}.yaml').exists()]
     if missing:
-        print(f'error: lever {name}: no member lever {", ".join(missing)} in {args.levers}')
+        print(f'error: lever {name}: no lever {", ".join(missing)} in {args.levers}')
         return 2, {}
-    for m in members:                   # measured, and its network still there
+    for m in names:                     # measured, and its network still there
         trained = selected(args.runs / f'lever_{m}').exists()
         if not measured(args.levers, m) or m in args.again or not trained:
             code = measure(m, args)
             if code:
                 return code, {}
-    runs = [args.runs / f'lever_{m}' for m in members]
+    runs = [args.runs / f'lever_{m}' for m in names]
     infos = [json.loads((r / 'run.json').read_text()) for r in runs]
-    for m, info in zip(members[1:], infos[1:]):
+    for m, info in zip(names[1:], infos[1:]):
         if (info['holdout'], info.get('validation_pairs')) != (infos[0]['holdout'], infos[0].get('validation_pairs')):
-            print(f'error: lever {name}: {m} held out other combinations than {members[0]}')
+            print(f'error: lever {name}: {m} held out other combinations than {names[0]}')
             return 2, {}
     if run_dir.exists():
-        shutil.rmtree(run_dir)          # an ensemble is rebuilt from its members, never resumed
+        shutil.rmtree(run_dir)          # made anew from the trainings, never resumed
     run_dir.mkdir(parents=True)
-    print(f'{name}: the ensemble of {", ".join(members)} into {run_dir} ...', flush=True)
-    save_ensemble([selected(r) for r in runs], run_dir / 'best.pt')
+    checkpoints = [r / CHECKPOINT if keep == 'last' else selected(r) for r in runs]
+    if members is not None:
+        print(f'{name}: the ensemble of {", ".join(names)} ({keep} networks) into {run_dir} ...', flush=True)
+        save_ensemble(checkpoints, run_dir / BEST)
+    else:
+        print(f'{name}: the {keep} network of {base} into {run_dir} ...', flush=True)
+        ship_checkpoint(checkpoints[0], run_dir / BEST)
     (run_dir / 'run.json').write_text(json.dumps(infos[0], indent=1) + '\n')
     (run_dir / LEVER_FILE).write_text((args.levers / f'{name}.yaml').read_text())
-    trained = [json.loads((args.levers / f'{m}.json').read_text())['training'] for m in members]
-    return 0, {'epochs': '+'.join(str(t['epochs']) for t in trained),
-               'seconds': sum(t['seconds'] for t in trained), 'machine': trained[0].get('machine'),
-               'members': members}
+    trained = [json.loads((args.levers / f'{m}.json').read_text())['training'] for m in names]
+    summary = {'epochs': '+'.join(str(t['epochs']) for t in trained),
+               'seconds': sum(t['seconds'] for t in trained), 'machine': trained[0].get('machine'), 'keep': keep}
+    return 0, {**summary, 'members': names} if members is not None else {**summary, 'trained_as': base}
 
 
 def measured(folder: Path, name: str) -> bool:
