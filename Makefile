@@ -60,12 +60,16 @@ colcon: setup
 
 # SOMs and MTRNN on the recorded demonstrations, set 1 and its nine validation combinations held out,
 # until the validation RMS has not fallen for 8 checks (400 epochs), the loss levels off (less than 2%
-# lower over 100 epochs) or for at most 2200 epochs; resumes an interrupted run. The network with the
-# lowest validation RMS (runs/set1/best.pt), without optimiser state, becomes the demo's shipped checkpoint.
+# lower over 100 epochs) or for at most 2200 epochs; resumes an interrupted run. The recipe is the lever
+# that did best on the validation actions (RECIPE, docs/levers/README.md: the factorised language code with
+# the command at every step, seed 2); the network training ends with (--keep last, runs/set1/checkpoint.pt),
+# without optimiser state, becomes the demo's shipped checkpoint. The paper-faithful network is
+# `mtrnn-lang train` without --config (lever baseline; `make paper`).
 DEMO_CHECKPOINT := ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt
+RECIPE := docs/levers/factorised_language_command_seed_2.yaml
 train: setup
 	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --validation auto --epochs 2200 \
-		--stop-relative 0.02 \
+		--stop-relative 0.02 --config $(RECIPE) --keep last \
 		--ship $(DEMO_CHECKPOINT) $(if $(wildcard runs/set1/checkpoint.pt),--resume,)
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
 

@@ -72,6 +72,9 @@ def test_validation_keeps_the_best_network_and_stops_when_it_no_longer_improves(
     assert len([h for h in checks if h['epoch'] > best['epoch']]) == 3
     assert any('early stop' in line for line in lines)
     assert load_checkpoint(tmp_path / CHECKPOINT)['epoch'] == history[-1]['epoch']
+    # `train --keep last` (make train's recipe): the run stands for the network training ended with.
+    (tmp_path / 'run.json').write_text('{"keep": "last"}')
+    assert selected(tmp_path) == tmp_path / CHECKPOINT
 
 
 def test_a_stopped_run_resumes_to_nothing_and_a_fresh_one_forgets_the_old_best(tmp_path):

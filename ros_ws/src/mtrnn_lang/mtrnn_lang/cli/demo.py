@@ -18,7 +18,7 @@ from pathlib import Path
 from .. import SHIPPED_CHECKPOINT as SHIPPED
 
 # Where the demo's ball lies: the shipped network (set 1 held out) lifts the ball, a trained combination, at
-# locations 3, 4 and 5 of 6 in physics (`evaluate --physics all`: 8.7, 12.2 and 10.3 cm; 5 cm needed).
+# locations 0, 1, 3 and 4 of 6 in physics (`evaluate --physics all`: 8.6, 10.7, 5.2 and 8.7 cm; 5 cm needed).
 DEMO_LOCATION = 4
 
 

@@ -1,7 +1,7 @@
 """Measure changes to the training recipe (levers) by what the robot then does, on validation combinations.
 
 Each lever is a YAML file of MTRNNConfig/TrainConfig fields (and language_code) in LEVERS
-(default docs/levers; baseline.yaml is the shipped recipe unchanged) whose
+(default docs/levers; baseline.yaml is `train`'s paper-faithful recipe unchanged) whose
 first comment line says what it changes; a `data:` field trains it on another
 recording than --data (e.g. one made with `record --repeats K`). A lever may
 train nothing of its own and reuse other levers' trainings: `trained_as: NAME`
@@ -9,7 +9,7 @@ train nothing of its own and reuse other levers' trainings: `trained_as: NAME`
 an ensemble: learning/ensemble.py), with `keep: last` the network at the end of
 each training instead of the one with the lowest validation RMS; those levers
 are measured first. For each
-lever: train with the `make train` recipe (set 1 and its nine validation combinations held out,
+lever: train as `make train` does (set 1 and its nine validation combinations held out,
 early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
 interrupted training; then perform the validation combinations at all six
 locations in physics, once on the network's own predictions and once with the
@@ -236,8 +236,9 @@ def write_table(folder: Path, names: list[str]) -> None:
         '# Levers: what each change to the recipe does to the robot\'s behaviour',
         '',
         'Written by `mtrnn-lang levers` (`make levers`) from the JSON files beside it; do not edit by hand.',
-        'Every lever is the `make train` recipe (set 1 and its nine validation combinations held out, early',
-        'stopping on the validation RMS) with the change its YAML file makes. "Physics" is the share of the 54',
+        'Every lever is the paper-faithful recipe (lever baseline: set 1 and its nine validation combinations held',
+        'out, early stopping on the validation RMS) with the change its YAML file makes; `make train` trains the',
+        'lever the Makefile\'s RECIPE names, keeping its last network (--keep last). "Physics" is the share of the 54',
         'validation actions (9 combinations at 6 locations) that achieved their verb\'s effect in the simulator,',
         'the network running on its own predictions (as the paper) or with the measured joints fed back as its',
         'input; why the others failed as `evaluate` tells it (wrong verb: another verb\'s criterion held; wrong',

@@ -41,6 +41,11 @@ def add_arguments(parser):
                              'matrix products where the CPU has bfloat16 units, tf32 on a CUDA GPU, else fp32)')
     parser.add_argument('--device', help='cpu, cuda or auto (overrides TrainConfig.device; default auto)')
     parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
+    parser.add_argument('--keep', choices=['best', 'last'], default='best',
+                        help='the network the run stands for (evaluate, --ship): best, the one with the lowest '
+                             'validation RMS (OUT/best.pt; the last where nothing was validated), or last, the one '
+                             'training ended with (OUT/checkpoint.pt). On the validation actions in physics the '
+                             'last did as well or better: docs/levers, the *_last levers (default: best)')
     parser.add_argument('--ship', type=Path, metavar='PATH',
                         help='also write the selected checkpoint (OUT/best.pt with validation, else the last) '
                              'without optimiser state to PATH (the demo\'s)')
@@ -108,7 +113,7 @@ def run(args) -> int:
     (args.out / 'run.json').write_text(json.dumps({
         'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
         'held_out_pairs': sorted(pairs), 'validation_pairs': sorted(validation), 'mtrnn': mcfg.as_dict(),
-        'train': tcfg.__dict__, 'language_code': run.codec.language_code}, indent=2))
+        'train': tcfg.__dict__, 'language_code': run.codec.language_code, 'keep': args.keep}, indent=2))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out or for validation; '
           f'optimiser {tcfg.optimizer}')
@@ -127,7 +132,8 @@ def run(args) -> int:
         if best.epoch:
             checks = sum('validation_rms' in h for h in history)
             print(f'lowest validation RMS {best.rms:.4f} at epoch {best.epoch} '
-                  f'({checks} checks): {selected(args.out)}, the network evaluate and --ship use')
+                  f'({checks} checks){"" if args.keep == "last" else f": {selected(args.out)}"}')
+        print(f'{selected(args.out)} is the network evaluate and --ship use (--keep {args.keep})')
     if args.ship:
         path = ship_checkpoint(selected(args.out), args.ship)
         print(f'shipped {path} ({path.stat().st_size / 1e6:.1f} MB)')

@@ -21,8 +21,13 @@ BEST = 'best.pt'               # the network with the lowest validation RMS, whe
 
 
 def selected(run: str | Path) -> Path:
-    """The checkpoint a run folder stands for: its best on validation if it has one, else its last."""
+    """The checkpoint a run folder stands for: its best on validation if it has one, else its last; its last
+    always if it was trained with `train --keep last` (RUN/run.json)."""
+    import json
     run = Path(run)
+    info = run / 'run.json'
+    if info.exists() and json.loads(info.read_text()).get('keep') == 'last':
+        return run / CHECKPOINT
     return run / BEST if (run / BEST).exists() else run / CHECKPOINT
 
 
