@@ -74,7 +74,7 @@ train: setup
 	$(BIN)/mtrnn-lang evaluate --run runs/set1 --data data/demos
 
 # Each lever in docs/levers (one change to the `train` recipe) trained and performed on the validation
-# combinations, with and without measured feedback; the table is docs/levers/README.md. 10-30 min per lever;
+# combinations, with and without measured feedback; the table is docs/levers/README.md. Minutes to hours per lever;
 # resumes, and a lever measured before is kept (mtrnn-lang levers --again NAME trains it anew).
 levers: setup
 	$(BIN)/mtrnn-lang levers --data data/demos

@@ -131,8 +131,7 @@ def run(args) -> int:
         best = BestSoFar.of(history)
         if best.epoch:
             checks = sum('validation_rms' in h for h in history)
-            print(f'lowest validation RMS {best.rms:.4f} at epoch {best.epoch} '
-                  f'({checks} checks){"" if args.keep == "last" else f": {selected(args.out)}"}')
+            print(f'lowest validation RMS {best.rms:.4f} at epoch {best.epoch} ({checks} checks)')
         print(f'{selected(args.out)} is the network evaluate and --ship use (--keep {args.keep})')
     if args.ship:
         path = ship_checkpoint(selected(args.out), args.ship)
