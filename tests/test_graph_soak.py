@@ -1,5 +1,6 @@
 """The default graph under load and abuse: a soak of mixed commands, respawn after SIGKILL, simulated time at any
 real-time factor, recording from the live graph for training, a namespace, and parameter descriptors."""
+import json
 import math
 import os
 import signal
@@ -252,8 +253,11 @@ def test_real_time_factor_does_not_change_the_action_and_a_recording_trains(ros_
     info = mtrnn_lang('dataset', 'info', str(tmp_path / 'recorded'), env=ros_env)
     assert info.returncode == 0 and '1 usable demonstrations' in info.stdout, info.stdout + info.stderr
     run = mtrnn_lang('train', '--data', str(tmp_path / 'recorded'), '--out', str(tmp_path / 'run'), '--epochs', '2',
-                     env=ros_env, timeout=300)
+                     '--keep', 'last', env=ros_env, timeout=300)
     assert run.returncode == 0 and 'final loss' in run.stdout, run.stdout + run.stderr
+    kept = tmp_path / 'run' / 'checkpoint.pt'                                   # make train's --keep last
+    assert f'{kept} is the network evaluate and --ship use (--keep last)' in run.stdout, run.stdout
+    assert json.loads((tmp_path / 'run' / 'run.json').read_text())['keep'] == 'last'
 
 
 def test_the_graph_under_a_namespace_and_parameters_that_say_no(ros_env, tmp_path):
