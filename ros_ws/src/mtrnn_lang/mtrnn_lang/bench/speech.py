@@ -86,6 +86,12 @@ def tally(results: list[dict]) -> dict:
     return out
 
 
+def counted(level: str, c: dict) -> str:
+    """One noise level's counts of ``tally``, as a line of text."""
+    return (f'{level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, rejected {c["rejected"]}; '
+            f'best command right {c["best_right"]}')
+
+
 def near_heard(recognizer, commands) -> list[str]:
     """The near commands (``near_commands``) that ``recognizer`` accepted, each as "'TEXT' (VOICE, NOISE) -> HEARD"."""
     from ..language.speech import to_model_audio
@@ -163,8 +169,7 @@ def speech_figures() -> list[Figure]:
         r = recognizer if model == recognizer.acoustic else Recognizer(d, acoustic=model)
         heard[model] = tally(heard_commands(r, parser, spoken_commands('unseen')))
         for level, c in heard[model].items():
-            print(f'  {model} model, {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, '
-                  f'rejected {c["rejected"]}; best command right {c["best_right"]}')
+            print(f'  {model} model, {counted(level, c)}')
     unseen, bundled = heard[recognizer.acoustic], heard['bundled']['all']
     for m in misses:
         print(f'  missed {m}')

@@ -96,7 +96,7 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
     import json
     import shutil
 
-    from ..bench.speech import heard_commands, near_commands, near_heard, tally
+    from ..bench.speech import counted, heard_commands, near_commands, near_heard, tally
     from ..language.command_parser import CommandParser
     from ..language.voices import VOICE_GROUPS, spoken_commands
     if shutil.which('espeak-ng') is None:
@@ -110,8 +110,7 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
                              progress=True)
     counts = tally(results)
     for level, c in counts.items():
-        print(f'  {level:6s} exact {c["exact"]}/{c["total"]}, wrong {c["wrong"]}, rejected {c["rejected"]}; '
-              f'best command right {c["best_right"]}')
+        print(f'  {counted(level, c)}')
     for r in results:
         if r['outcome'] != 'exact':
             print(f'  {r["outcome"]}: {r["text"]!r} ({r["voice"]}, {r["rate"]} wpm, {r["snr"] or "clean"}): '

@@ -73,8 +73,7 @@ DEFAULT_ACOUSTIC = 'adapted'
 # Each grammar word also in the pronunciations of England's accents that CMUdict lacks (``accent_variants``):
 # off. On the validation voices (`mtrnn-lang listen --voices validation [--accent-variants]`) 210 exact, 2 wrong
 # and the best command right for 233 with them, against 211, 2 and 235 without: car's K AA is nearer cup's
-# K AH P, and cup and car were confused more often. Without car's (hammer's, tractor's and grasp's only),
-# 209, 1 and 234. The acoustic model, adapted to the same accents, has learnt their vowels already.
+# K AH P, and cup and car were confused more often.
 ACCENT_VARIANTS = False
 ALTERNATIVE = re.compile(r'\(\d+\)')   # CMUdict's mark of a word's second, third ... pronunciation
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
@@ -254,7 +253,7 @@ def _cmudict() -> dict[str, list[str]]:
     with open(path, encoding='utf-8') as f:
         for line in f:
             word, _, phones = line.partition(' ')
-            prons.setdefault(re.sub(r'\(\d+\)$', '', word), []).append(phones.split('#')[0].strip())
+            prons.setdefault(ALTERNATIVE.sub('', word), []).append(phones.split('#')[0].strip())
     return prons
 
 
