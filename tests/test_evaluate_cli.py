@@ -18,6 +18,13 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
                    '--config', str(tmp_path / 'small.yaml'), '--epochs', '3', env=ros_env, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'lowest validation RMS' in r.stdout and (run / 'best.pt').exists()   # measured at the last epoch
+    # A folder that holds a training is not trained over by mistake: nothing of it is lost.
+    kept = (run / 'checkpoint.pt').read_bytes(), (run / 'best.pt').read_bytes(), (run / 'train_log.csv').read_text()
+    r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
+                   '--validation', str(tmp_path / 'validation.yaml'), '--epochs', '3', env=ros_env, timeout=300)
+    assert r.returncode == 2 and '--resume continues it' in r.stdout and '--restart' in r.stdout, r.stdout
+    assert kept == ((run / 'checkpoint.pt').read_bytes(), (run / 'best.pt').read_bytes(),
+                    (run / 'train_log.csv').read_text())
     out = tmp_path / 'results.json'
     r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--json', str(out),
                    env=ros_env, timeout=600)
@@ -45,7 +52,7 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     # The run records what it kept out; reusing the folder for another split is refused.
     assert json.loads((run / 'run.json').read_text())['validation_pairs'] == [['touch', 'ball']]
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
-                   '--epochs', '1', env=ros_env, timeout=300)
+                   '--epochs', '1', '--restart', env=ros_env, timeout=300)
     assert r.returncode == 2 and 'another split' in r.stdout and 'touch ball' in r.stdout, r.stdout
     # Settings are chosen on validation: its group alone, here with the measured joints fed back.
     r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'validation', '--feedback',

@@ -3,7 +3,8 @@
 Trains (or reuses RUN/codec.npz) the three SOMs on the training combinations,
 then the MTRNN with a progress bar, RUN/train_log.csv and atomic checkpoints
 (RUN/checkpoint.pt: config, SOMs, weights, optimiser state, epoch). --resume
-continues exactly where the checkpoint stopped. --holdout keeps verb-noun
+continues exactly where the checkpoint stopped; a folder that holds a training
+is never overwritten without --restart. --holdout keeps verb-noun
 combinations out: a paper set, or a YAML/JSON file of [verb, noun] pairs given
 by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field, and the codec's
 language_code (joint: the paper's one 2-D map of verb and noun; factorised:
@@ -40,7 +41,11 @@ def add_arguments(parser):
                         help='the training pass\'s arithmetic (overrides TrainConfig.precision; default auto: bf16 '
                              'matrix products where the CPU has bfloat16 units, tf32 on a CUDA GPU, else fp32)')
     parser.add_argument('--device', help='cpu, cuda or auto (overrides TrainConfig.device; default auto)')
-    parser.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
+    again = parser.add_mutually_exclusive_group()
+    again.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
+    again.add_argument('--restart', action='store_true',
+                       help='train anew from epoch 0 where OUT already holds a training, replacing its checkpoint, '
+                            'best network and log (without --resume or --restart such a folder is refused)')
     parser.add_argument('--keep', choices=['best', 'last'], default='best',
                         help='the network the run stands for (evaluate, --ship): best, the one with the lowest '
                              'validation RMS (OUT/best.pt; the last where nothing was validated), or last, the one '
@@ -101,11 +106,13 @@ def run(args) -> int:
     except (ValueError, TypeError) as exc:
         print(f'error: {exc}')
         return 2
+    if not (args.resume or args.restart) and (args.out / CHECKPOINT).exists():
+        print(f'error: {args.out} already holds a training ({args.out / CHECKPOINT}); --resume continues it, '
+              '--restart trains anew and replaces it, or give another --out')
+        return 2
     split = split_of(pairs, validation)
     try:
         run = prepare(args.out, tr.steps, network, training, codec_config=coding, split=split)
-        if not args.resume and (args.out / CHECKPOINT).exists():
-            print(f'note: {args.out / CHECKPOINT} exists; training starts again from epoch 0 (--resume continues it)')
     except SplitMismatch as exc:
         print(f'error: {exc}')
         return 2
