@@ -139,6 +139,15 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert r.returncode == 0 and 'the last network of small' in r.stdout, r.stdout + r.stderr
     last = json.loads((levers / 'last.json').read_text())
     assert last['epoch'] == 2 and last['training']['trained_as'] == 'small' and last['training']['keep'] == 'last'
+    # A lever that trains on from where another's training ended, with that lever's fields and its own over them.
+    (levers / 'longer.yaml').write_text('# two epochs more\ncontinues: small\nepochs: 4\npatience: 0\nkeep: last\n')
+    r = mtrnn_lang(*args, '--only', 'longer', env=ros_env, timeout=600)
+    assert r.returncode == 0 and "continues small's training" in r.stdout, r.stdout + r.stderr
+    longer = json.loads((levers / 'longer.json').read_text())
+    assert longer['epoch'] == 4 and longer['training']['epochs'] == 4             # its last network, epoch 4
+    log = (runs / 'lever_longer' / 'train_log.csv').read_text().splitlines()
+    assert log[:3] == (runs / 'lever_small' / 'train_log.csv').read_text().splitlines() and len(log) == 5
+    assert json.loads((runs / 'lever_longer' / 'run.json').read_text())['mtrnn']['n_fast'] == 10   # small's
     (levers / 'bad.yaml').write_text('# one member\nmembers: [small]\n')
     r = mtrnn_lang(*args, '--only', 'bad', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'two lever names or more' in r.stdout, r.stdout

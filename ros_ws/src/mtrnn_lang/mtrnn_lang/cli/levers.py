@@ -8,7 +8,10 @@ train nothing of its own and reuse other levers' trainings: `trained_as: NAME`
 (that lever's network) or `members: [NAME, ...]` (their networks acting as one,
 an ensemble: learning/ensemble.py), with `keep: last` the network at the end of
 each training instead of the one with the lowest validation RMS; those levers
-are measured first. For each
+are measured first. `continues: NAME` trains on from where lever NAME's training
+ended, with NAME's fields and its own over them (e.g. `patience: 0`): the same
+training as one run from epoch 0, without training the first epochs again;
+`keep: last` keeps its last network. For each
 lever: train as `make train` does (set 1 and its nine validation combinations held out,
 early stopping on the validation RMS) into RUNS/lever_NAME, resuming an
 interrupted training; then perform the validation combinations at all six
@@ -94,6 +97,10 @@ def measure(name: str, args) -> int:
         if code:
             return code
     else:
+        keep = fields.pop('keep', 'best')
+        code, fields = continued(name, fields, run_dir, args)
+        if code:
+            return code
         run_dir.mkdir(parents=True, exist_ok=True)
         recorded.write_text(config.read_text())
         fields_file = run_dir / 'lever_fields.yaml'     # the lever's fields, as train --config takes them
@@ -102,7 +109,8 @@ def measure(name: str, args) -> int:
         with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
             code = train.run(options(   # the Makefile's `train` recipe; a lever's own epochs win
                 train, data=data, out=run_dir, holdout=HOLDOUT, validation='auto', config=fields_file,
-                epochs=None if 'epochs' in fields else EPOCHS, stop_relative=STOP_RELATIVE,
+                epochs=None if 'epochs' in fields else EPOCHS,
+                stop_relative=None if 'stop_relative' in fields else STOP_RELATIVE, keep=keep,
                 resume=(run_dir / 'checkpoint.pt').exists()))
         if code:
             print(f'error: training {name} failed ({log})')
@@ -133,7 +141,36 @@ def measure(name: str, args) -> int:
 
 
 #: Lever fields that reuse other levers' trainings instead of training (``borrow``).
-BORROWING = ('members', 'trained_as', 'keep')
+BORROWING = ('members', 'trained_as')
+#: What a lever that ``continues`` another takes from its run folder to resume from.
+RESUMED_FROM = ('checkpoint.pt', 'best.pt', 'codec.npz', 'train_log.csv')
+
+
+def continued(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
+    """``continues: NAME``: lever NAME's fields with ``fields`` over them, and, where ``run_dir`` holds no
+    training yet, NAME's training copied into it to resume from (NAME measured first where it was not).
+    Without ``continues``, ``fields`` unchanged. (exit code, the fields to train with)."""
+    base = fields.pop('continues', None)
+    if base is None:
+        return 0, fields
+    source = args.levers / f'{base}.yaml'
+    own = yaml.safe_load(source.read_text()) or {} if source.exists() else {}
+    if not source.exists() or any(f in own for f in (*BORROWING, 'continues', 'data')):
+        print(f'error: lever {name} continues {base}, which is not a lever that trains on --data in {args.levers}')
+        return 2, {}
+    trained = args.runs / f'lever_{base}'
+    if not (run_dir / 'checkpoint.pt').exists():
+        if not measured(args.levers, base) or base in args.again or not (trained / 'checkpoint.pt').exists():
+            code = measure(base, args)
+            if code:
+                return code, {}
+        run_dir.mkdir(parents=True, exist_ok=True)
+        for f in RESUMED_FROM:
+            if (trained / f).exists():
+                shutil.copy2(trained / f, run_dir / f)
+        print(f'{name}: continues {base}\'s training from {trained / "checkpoint.pt"}', flush=True)
+    own.pop('keep', None)
+    return 0, {**own, **fields}
 
 
 def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
