@@ -224,6 +224,17 @@ def test_save_load_and_resume_are_exact(tmp_path):
     torch.testing.assert_close(state['model_obj'].generate(first, 8), resumed.generate(first, 8), rtol=0, atol=0)
 
 
+def test_a_training_that_stopped_itself_is_not_trained_on_by_a_resume(tmp_path):
+    targets = _targets(n=3, steps=8)
+    cfg = TrainConfig(epochs=400, lr=0.02, stop_relative=0.99, checkpoint_every=50)   # stops at its first chance
+    h1 = train(MTRNN(TINY), targets, tmp_path, cfg, {}, progress=False, log=lambda *_: None)
+    assert len(h1) == 200
+    messages = []
+    h2 = train(MTRNN(TINY), targets, tmp_path, cfg, {}, resume=True, progress=False, log=messages.append)
+    assert h2 == h1 and any('converged' in m and 'nothing to resume' in m for m in messages), messages
+    assert load_checkpoint(tmp_path / CHECKPOINT)['epoch'] == 200
+
+
 def test_nan_stops_training_and_keeps_the_last_good_checkpoint(tmp_path):
     model = MTRNN(TINY)
     targets = _targets(n=3, steps=8)

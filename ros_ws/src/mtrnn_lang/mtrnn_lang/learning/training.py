@@ -142,8 +142,9 @@ def _train(model, targets, out, cfg, codec_arrays, meta, resume, progress, log, 
     else:
         (out / BEST).unlink(missing_ok=True)      # a fresh run: an older run's best network is not this one's
     best = BestSoFar.of(history)
-    if validate is not None and best.exhausted(cfg.patience):
-        log(f'{best.exhausted(cfg.patience)}; nothing to resume')
+    ended = (validate is not None and best.exhausted(cfg.patience)) or (history and stopping_rule(cfg, history))
+    if ended:                     # a finished training resumed stays as it ended, not one epoch longer
+        log(f'{ended}; nothing to resume')
         return history
     csv_path = out / 'train_log.csv'
     new_csv = not csv_path.exists() or not resume
