@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools speech-model test lint demo bench record train levers docs paper colcon clean
+.PHONY: setup audio-tools speech-model test lint demo bench record train levers docs other-sets paper colcon clean
 
 setup: $(STAMP) audio-tools speech-model
 
@@ -82,6 +82,11 @@ levers: setup
 # The README's pictures and its "Where it stands" numbers, from the shipped checkpoint (about 10 min).
 docs: setup
 	$(BIN)/mtrnn-lang docs --data data/demos
+
+# The same recipe with set 2, then set 3, held out (runs/recipe_set2, _set3; resumes), every combination performed
+# in physics into docs/other_sets/, and their table in "Where it stands" (over an hour per set).
+other-sets: setup
+	$(BIN)/mtrnn-lang docs --data data/demos --other-sets set2 set3 --recipe $(RECIPE)
 
 # Every experiment of the paper (hours: many trainings, one per core, through Ray); resumes when rerun.
 paper: setup

@@ -41,6 +41,25 @@ def test_the_block_carries_the_measured_numbers():
     assert '(docs/lift_ball.png)' in block and '| verbs dominate Cs | R2 | verb 0.80 | held |' in block
 
 
+def test_the_block_tabulates_the_recipe_with_other_sets_held_out():
+    groups = {g: {'achieved': a, 'total': 54 if g != 'trained' else 324, 'failures': {
+        'wrong verb': 3, 'wrong place': 2, 'near miss': 1}} for g, a in (('trained', 300), ('validation', 40),
+                                                                        ('held_out', 27))}
+    others = {'set2': {'epoch': 800, 'physics': groups, 'rms': {'held_out': {'all': 0.0512}}}}
+    assert 'another paper set held out' not in where_it_stands(_results())
+    block = where_it_stands(_results(), others)
+    row = next(line for line in block.splitlines() if line.startswith('| set2 |'))
+    assert row.startswith('| set2 | 800 | 300/324 (93%) | 40/54 (74%) | 27/54 (50%) | 0.0512 | 3 / 2 / 1 |'), row
+    assert '(docs/other_sets/set2_confusion_held_out.png)' in row
+
+
+def test_other_sets_need_the_recipe(tmp_path, capsys):
+    from mtrnn_lang.cli import docs, options
+    (tmp_path / 'manifest.jsonl').write_text('')
+    assert docs.run(options(docs, data=tmp_path, other_sets=['set2'], recipe=tmp_path / 'none.yaml')) == 2
+    assert 'give --recipe' in capsys.readouterr().out
+
+
 def test_only_the_marked_block_is_rewritten():
     text = f'intro\n{BEGIN}\nold numbers\n{END}\noutro\n'
     new = rewrite_block(text, 'new numbers\n')

@@ -12,6 +12,13 @@ trajectories of three held-out sequences; the PCA of its context layers and
 the paper's claims on it. Pictures go to docs/, the numbers to
 docs/results.json, and the README's block between the `make docs` markers is
 rewritten from them. Takes about 10 minutes on 2 cores.
+
+--other-sets set2 set3 (`make other-sets`) measures the recipe beyond set 1:
+the lever `make train` trains (--recipe, the Makefile's RECIPE) trained as it
+does but with that paper set and its validation combinations held out, into
+RUNS/recipe_SET (resuming), then every group performed in physics (`evaluate
+--physics all`) into DOCS/other_sets/SET.json with its confusion matrices;
+the README block gains their table. Over an hour per set.
 """
 from __future__ import annotations
 
@@ -20,6 +27,8 @@ import shutil
 from pathlib import Path
 
 BEGIN, END = '<!-- make docs: begin -->', '<!-- make docs: end -->'
+OTHER_SETS = 'other_sets'           # DOCS/other_sets/SET.json: the recipe with another paper set held out
+GROUPS = ('trained', 'validation', 'held_out')
 
 
 def add_arguments(parser):
@@ -32,6 +41,14 @@ def add_arguments(parser):
     parser.add_argument('--out', type=Path, default=Path('out/docs'), help='scratch folder (default: out/docs)')
     parser.add_argument('--from-results', action='store_true',
                         help='only rewrite the README block from DOCS/results.json (measured before)')
+    parser.add_argument('--other-sets', nargs='+', choices=['set2', 'set3'], metavar='SET',
+                        help='instead of the shipped network: train --recipe with SET (set2, set3) held out into '
+                             'RUNS/recipe_SET (resuming), perform it in physics into DOCS/other_sets/SET.json and '
+                             'rewrite the README block (`make other-sets`; over an hour per set)')
+    parser.add_argument('--recipe', type=Path,
+                        help='with --other-sets: the lever YAML `make train` trains (the Makefile\'s RECIPE)')
+    parser.add_argument('--runs', type=Path, default=Path('runs'),
+                        help='with --other-sets: where the trainings go (default: runs)')
     parser.add_argument('--location', type=int, default=None,
                         help='where the ball is lifted in the picture (default: the demo\'s location, '
                              'mtrnn_lang.cli.demo.DEMO_LOCATION)')
@@ -44,7 +61,11 @@ def run(args) -> int:
     if not (args.data / MANIFEST).exists():
         print(f'error: {args.data} has no {MANIFEST}; record the demonstrations first (make record)')
         return 2
-    if args.from_results:
+    if args.other_sets:
+        code = other_sets(args)
+        if code:
+            return code
+    if args.from_results or args.other_sets:
         return write_block(args.readme, json.loads((args.docs / 'results.json').read_text()), args.docs)
     checkpoint = args.run or Path(SHIPPED_CHECKPOINT)
     args.docs.mkdir(parents=True, exist_ok=True)
@@ -62,10 +83,7 @@ def run(args) -> int:
     evaluate.run(options(evaluate, run=checkpoint, data=args.data, physics='all', json=network))
     results['network'] = json.loads(network.read_text())
     eval_dir = evaluate.output_dir(checkpoint)
-    for group in ('trained', 'validation', 'held_out'):
-        source = eval_dir / f'confusion_{group}.png'
-        if source.exists():
-            (args.docs / source.name).write_bytes(source.read_bytes())
+    copy_confusion(eval_dir, args.docs)
     (args.docs / 'trajectories_set1.png').write_bytes((eval_dir / 'trajectories.png').read_bytes())
 
     location = demo.DEMO_LOCATION if args.location is None else args.location
@@ -76,10 +94,46 @@ def run(args) -> int:
     return write_block(args.readme, results, args.docs)
 
 
+def copy_confusion(eval_dir: Path, docs: Path, prefix: str = '') -> None:
+    """`evaluate`'s confusion matrix pictures from ``eval_dir`` into ``docs``, named PREFIXconfusion_GROUP.png."""
+    for group in GROUPS:
+        source = eval_dir / f'confusion_{group}.png'
+        if source.exists():
+            (docs / f'{prefix}{source.name}').write_bytes(source.read_bytes())
+
+
+def other_sets(args) -> int:
+    """--other-sets: the recipe trained with each set held out, then performed in physics, into DOCS/other_sets."""
+    from ..learning.checkpoint import CHECKPOINT
+    from . import evaluate, options, train
+    from .levers import EPOCHS, STOP_RELATIVE
+    if args.recipe is None or not args.recipe.is_file():
+        print(f'error: --other-sets trains the recipe: give --recipe, the lever YAML `make train` trains '
+              f'(the Makefile\'s RECIPE); got {args.recipe}')
+        return 2
+    folder = args.docs / OTHER_SETS
+    folder.mkdir(parents=True, exist_ok=True)
+    for name in args.other_sets:
+        run_dir = args.runs / f'recipe_{name}'
+        print(f'{name}: the recipe {args.recipe} with {name} held out, into {run_dir} ...', flush=True)
+        code = train.run(options(train, data=args.data, out=run_dir, holdout=name, validation='auto',
+                                 config=args.recipe, epochs=EPOCHS, stop_relative=STOP_RELATIVE, keep='last',
+                                 resume=(run_dir / CHECKPOINT).exists()))
+        if not code:
+            code = evaluate.run(options(evaluate, run=run_dir, data=args.data, physics='all',
+                                        json=folder / f'{name}.json'))
+        if code:
+            print(f'error: the recipe with {name} held out failed (exit {code})')
+            return code
+        copy_confusion(evaluate.output_dir(run_dir), folder, f'{name}_')
+    return 0
+
+
 def write_block(readme: Path, results: dict, docs: Path) -> int:
     text = readme.read_text()
+    others = {p.stem: json.loads(p.read_text()) for p in sorted((docs / OTHER_SETS).glob('set*.json'))}
     if BEGIN in text and END in text:
-        readme.write_text(rewrite_block(text, where_it_stands(results)))
+        readme.write_text(rewrite_block(text, where_it_stands(results, others)))
         print(f'rewrote the `make docs` block of {readme}')
     else:
         print(f'note: {readme} has no {BEGIN} ... {END} block; numbers in {docs / "results.json"}')
@@ -158,8 +212,9 @@ def rate(x: dict) -> str:
     return f'{x["achieved"]}/{x["total"]} ({100 * x["achieved"] / max(x["total"], 1):.0f}%)'
 
 
-def where_it_stands(r: dict) -> str:
-    """The README's block: every number in it read from ``r`` (docs/results.json)."""
+def where_it_stands(r: dict, others: dict | None = None) -> str:
+    """The README's block: every number in it read from ``r`` (docs/results.json) and ``others``
+    (docs/other_sets/SET.json by set: `evaluate --physics all` of the recipe with that set held out)."""
     from icub_sim_bridge.effects import VERBS
 
     from ..control.physics import FAILURE_MEANING, FAILURES
@@ -219,6 +274,8 @@ def where_it_stands(r: dict) -> str:
         drawn = [f'[{group.replace("_", "-")}](docs/confusion_{group}.png)'
                  for group in ('trained', 'validation', 'held_out') if group in phys]
         lines += ['', 'The groups\' confusion matrices, drawn: ' + ', '.join(drawn) + '.']
+    if others:
+        lines += other_sets_table(others)
     captions = {'lift_ball.png': 'The network lifting the ball (a trained combination)',
                 'held_out_action.png': 'A combination held out of training, one of those it achieved'}
     for name, p in r.get('pictures', {}).items():
@@ -234,3 +291,22 @@ def where_it_stands(r: dict) -> str:
         lines += ['', '![PCA of the context layers, mean trajectory per verb, noun and location](docs/pca_set1.png)',
                   '']
     return '\n'.join(lines) + '\n'
+
+
+def other_sets_table(others: dict) -> list[str]:
+    """The README block's lines for the recipe with other sets held out (``where_it_stands``)."""
+    from ..control.physics import FAILURES
+    lines = ['', '**The same recipe with another paper set held out** (`make other-sets`: trained as `make train` '
+             'does, with that set and its nine validation combinations held out, then every combination performed '
+             f'at all six locations; numbers in `docs/{OTHER_SETS}/`):', '',
+             '| held out | epoch | trained | validation | held-out | held-out RMS | held-out failed: '
+             + ' / '.join(FAILURES) + ' | confusion |', '|---|---|---|---|---|---|---|---|']
+    for name, n in others.items():
+        phys = n['physics']
+        why = phys['held_out'].get('failures', {})
+        drawn = ', '.join(f'[{g.replace("_", "-")}](docs/{OTHER_SETS}/{name}_confusion_{g}.png)' for g in GROUPS)
+        lines.append(f'| {name} | {n["epoch"]} | ' + ' | '.join(rate(phys[g]) for g in GROUPS)
+                     + f' | {n["rms"]["held_out"]["all"]:.4f} | ' + ' / '.join(str(why.get(f, '?')) for f in FAILURES)
+                     + f' | {drawn} |')
+    return lines
+
