@@ -45,11 +45,14 @@ def test_the_block_tabulates_the_recipe_with_other_sets_held_out():
     groups = {g: {'achieved': a, 'total': 54 if g != 'trained' else 324, 'failures': {
         'wrong verb': 3, 'wrong place': 2, 'near miss': 1}} for g, a in (('trained', 300), ('validation', 40),
                                                                         ('held_out', 27))}
-    others = {'set2': {'epoch': 800, 'physics': groups, 'rms': {'held_out': {'all': 0.0512}}}}
+    others = {'set2': {'epoch': 800, 'physics': groups, 'rms': {'held_out': {'all': 0.0512}},
+                       'training': {'epochs': 800, 'seconds': 3000.0,
+                                    'machine': {'cpu': 'AMD EPYC', 'torch_threads': 1, 'gpu': None}}}}
     assert 'another paper set held out' not in where_it_stands(_results())
     block = where_it_stands(_results(), others)
     row = next(line for line in block.splitlines() if line.startswith('| set2 |'))
-    assert row.startswith('| set2 | 800 | 300/324 (93%) | 40/54 (74%) | 27/54 (50%) | 0.0512 | 3 / 2 / 1 |'), row
+    assert row.startswith('| set2 | 800, 50 min on AMD EPYC, 1 thread | 300/324 (93%) | 40/54 (74%) | 27/54 (50%) '
+                          '| 0.0512 | 3 / 2 / 1 |'), row
     assert '(docs/other_sets/set2_confusion_held_out.png)' in row
 
 

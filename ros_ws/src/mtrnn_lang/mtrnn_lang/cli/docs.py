@@ -104,9 +104,10 @@ def copy_confusion(eval_dir: Path, docs: Path, prefix: str = '') -> None:
 
 def other_sets(args) -> int:
     """--other-sets: the recipe trained with each set held out, then performed in physics, into DOCS/other_sets."""
+    from ..experiments.paper import machine
     from ..learning.checkpoint import CHECKPOINT
     from . import evaluate, options, train
-    from .levers import EPOCHS, STOP_RELATIVE
+    from .levers import EPOCHS, STOP_RELATIVE, training_summary
     if args.recipe is None or not args.recipe.is_file():
         print(f'error: --other-sets trains the recipe: give --recipe, the lever YAML `make train` trains '
               f'(the Makefile\'s RECIPE); got {args.recipe}')
@@ -119,13 +120,21 @@ def other_sets(args) -> int:
         code = train.run(options(train, data=args.data, out=run_dir, holdout=name, validation='auto',
                                  config=args.recipe, epochs=EPOCHS, stop_relative=STOP_RELATIVE, keep='last',
                                  resume=(run_dir / CHECKPOINT).exists()))
-        if not code:
-            code = evaluate.run(options(evaluate, run=run_dir, data=args.data, physics='all',
-                                        json=folder / f'{name}.json'))
         if code:
-            print(f'error: the recipe with {name} held out failed (exit {code})')
+            print(f'error: training the recipe with {name} held out failed (exit {code})')
             return code
-        copy_confusion(evaluate.output_dir(run_dir), folder, f'{name}_')
+        report, trained = folder / f'{name}.json', training_summary(run_dir)
+        if report.exists() and json.loads(report.read_text()).get('epoch') == trained['epochs']:
+            print(f'{name}: performed in physics before, epoch {trained["epochs"]} ({report})')
+        else:
+            code = evaluate.run(options(evaluate, run=run_dir, data=args.data, physics='all', json=report))
+            if code:
+                print(f'error: performing the recipe with {name} held out failed (exit {code})')
+                return code
+            copy_confusion(evaluate.output_dir(run_dir), folder, f'{name}_')
+        found = json.loads(report.read_text())
+        found.setdefault('training', {**trained, 'machine': machine()})
+        report.write_text(json.dumps(found, indent=1) + '\n')
     return 0
 
 
@@ -296,16 +305,19 @@ def where_it_stands(r: dict, others: dict | None = None) -> str:
 def other_sets_table(others: dict) -> list[str]:
     """The README block's lines for the recipe with other sets held out (``where_it_stands``)."""
     from ..control.physics import FAILURES
+    from .levers import where
     lines = ['', '**The same recipe with another paper set held out** (`make other-sets`: trained as `make train` '
              'does, with that set and its nine validation combinations held out, then every combination performed '
              f'at all six locations; numbers in `docs/{OTHER_SETS}/`):', '',
-             '| held out | epoch | trained | validation | held-out | held-out RMS | held-out failed: '
-             + ' / '.join(FAILURES) + ' | confusion |', '|---|---|---|---|---|---|---|---|']
+             '| held out | epoch kept, training time | trained | validation | held-out | held-out RMS | '
+             'held-out failed: ' + ' / '.join(FAILURES) + ' | confusion |', '|---|---|---|---|---|---|---|---|']
     for name, n in others.items():
         phys = n['physics']
         why = phys['held_out'].get('failures', {})
         drawn = ', '.join(f'[{g.replace("_", "-")}](docs/{OTHER_SETS}/{name}_confusion_{g}.png)' for g in GROUPS)
-        lines.append(f'| {name} | {n["epoch"]} | ' + ' | '.join(rate(phys[g]) for g in GROUPS)
+        took = n.get('training')
+        took = f', {took["seconds"] / 60:.0f} min{where(took.get("machine"))}' if took else ''
+        lines.append(f'| {name} | {n["epoch"]}{took} | ' + ' | '.join(rate(phys[g]) for g in GROUPS)
                      + f' | {n["rms"]["held_out"]["all"]:.4f} | ' + ' / '.join(str(why.get(f, '?')) for f in FAILURES)
                      + f' | {drawn} |')
     return lines
