@@ -25,6 +25,12 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     assert r.returncode == 2 and '--resume continues it' in r.stdout and '--restart' in r.stdout, r.stdout
     assert kept == ((run / 'checkpoint.pt').read_bytes(), (run / 'best.pt').read_bytes(),
                     (run / 'train_log.csv').read_text())
+    # Nor resumed with another recipe: one training of two recipes is refused, the folder kept as it was.
+    r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
+                   '--validation', str(tmp_path / 'validation.yaml'), '--config', str(tmp_path / 'small.yaml'),
+                   '--epochs', '4', '--optimizer', 'paper', '--resume', env=ros_env, timeout=300)
+    assert r.returncode == 2 and "optimizer 'adam', now 'paper'" in r.stdout and '--restart' in r.stdout, r.stdout
+    assert kept[0] == (run / 'checkpoint.pt').read_bytes()
     out = tmp_path / 'results.json'
     r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--json', str(out),
                    env=ros_env, timeout=600)
@@ -147,7 +153,11 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert longer['epoch'] == 4 and longer['training']['epochs'] == 4             # its last network, epoch 4
     log = (runs / 'lever_longer' / 'train_log.csv').read_text().splitlines()
     assert log[:3] == (runs / 'lever_small' / 'train_log.csv').read_text().splitlines() and len(log) == 5
-    assert json.loads((runs / 'lever_longer' / 'run.json').read_text())['mtrnn']['n_fast'] == 10   # small's
+    info = json.loads((runs / 'lever_longer' / 'run.json').read_text())
+    assert info['mtrnn']['n_fast'] == 10 and info['keep'] == 'last' and info['train']['patience'] == 0   # small's
+    (levers / 'typo.yaml').write_text('# a typo\nn_fast: 8\nkeep: Last\n')
+    r = mtrnn_lang(*args, '--only', 'typo', env=ros_env, timeout=60)
+    assert r.returncode == 2 and "keep is best or last, not 'Last'" in r.stdout, r.stdout
     (levers / 'bad.yaml').write_text('# one member\nmembers: [small]\n')
     r = mtrnn_lang(*args, '--only', 'bad', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'two lever names or more' in r.stdout, r.stdout

@@ -61,6 +61,10 @@ def run(args) -> int:
     if not (args.data / MANIFEST).exists():
         print(f'error: {args.data} has no {MANIFEST}; record the demonstrations first (make record)')
         return 2
+    if (args.from_results or args.other_sets) and not (args.docs / 'results.json').exists():
+        print(f'error: {args.docs / "results.json"} is missing: `make docs` (mtrnn-lang docs) measures the shipped '
+              'network first')
+        return 2
     if args.other_sets:
         code = other_sets(args)
         if code:
@@ -124,6 +128,9 @@ def other_sets(args) -> int:
             print(f'error: training the recipe with {name} held out failed (exit {code})')
             return code
         report, trained = folder / f'{name}.json', training_summary(run_dir)
+        if not trained:
+            print(f'error: {run_dir / "train_log.csv"} logs no epoch: the training did not run (see above)')
+            return 2
         if report.exists() and json.loads(report.read_text()).get('epoch') == trained['epochs']:
             print(f'{name}: performed in physics before, epoch {trained["epochs"]} ({report})')
         else:
@@ -245,7 +252,7 @@ def where_it_stands(r: dict, others: dict | None = None) -> str:
     lines += ['', f'**The network** (held out: {n.get("holdout")}, epoch {n.get("epoch")}). Closed-loop RMS over the '
               'generated steps of the 41 joints, normalised to [0, 1] by their limits (the paper, 0.0052 on set 1, '
               'does not say what its unit is):', '', '| combinations | RMS | steps 1-20 … 81-99 |', '|---|---|---|']
-    for group in ('trained', 'validation', 'held_out'):
+    for group in GROUPS:
         if group in rms:
             lines.append(f'| {group.replace("_", "-")} | {rms[group]["all"]:.4f} | '
                          + ' '.join(f'{x:.4f}' for x in rms[group]['ranges']) + ' |')
@@ -253,7 +260,7 @@ def where_it_stands(r: dict, others: dict | None = None) -> str:
     if phys:
         lines += ['', 'In physics, every combination at all six locations, scored by its verb\'s criterion:', '',
                   '| combinations | achieved | ' + ' | '.join(VERBS) + ' |', '|---|---|' + '---|' * len(VERBS)]
-        for group in ('trained', 'validation', 'held_out'):
+        for group in GROUPS:
             if group in phys:
                 g = phys[group]
                 cells = [f'{g["by_verb"][v]["achieved"]}/{g["by_verb"][v]["total"]}' if v in g['by_verb'] else '–'
@@ -261,10 +268,10 @@ def where_it_stands(r: dict, others: dict | None = None) -> str:
                 lines.append(f'| {group.replace("_", "-")} | {rate(g)} | ' + ' | '.join(cells) + ' |')
         offs = [f'{group.replace("_", "-")}: ' + ', '.join(f'{v} {x["achieved"]}/{x["total"]}'
                                                          for v, x in phys[group]['assist_off'].items())
-                for group in ('trained', 'validation', 'held_out') if phys.get(group, {}).get('assist_off')]
+                for group in GROUPS if phys.get(group, {}).get('assist_off')]
         if offs:
             lines += ['', 'Grasp and lift with the grasp assist off: ' + '; '.join(offs) + '.']
-        why = [group for group in ('trained', 'validation', 'held_out') if 'failures' in phys.get(group, {})]
+        why = [group for group in GROUPS if 'failures' in phys.get(group, {})]
         if why:
             legend = FAILURE_MEANING.replace('wrong verb:', '*wrong verb*:').replace(
                 'wrong place:', '*wrong place*:').replace('near miss:', '*near miss*:')
@@ -281,7 +288,7 @@ def where_it_stands(r: dict, others: dict | None = None) -> str:
                       '| commanded | ' + ' | '.join(VERBS) + ' |', '|---|' + '---|' * len(VERBS)]
             lines += [f'| {v} | ' + ' | '.join(str(m[v].get(c, 0)) for c in VERBS) + ' |' for v in VERBS if v in m]
         drawn = [f'[{group.replace("_", "-")}](docs/confusion_{group}.png)'
-                 for group in ('trained', 'validation', 'held_out') if group in phys]
+                 for group in GROUPS if group in phys]
         lines += ['', 'The groups\' confusion matrices, drawn: ' + ', '.join(drawn) + '.']
     if others:
         lines += other_sets_table(others)

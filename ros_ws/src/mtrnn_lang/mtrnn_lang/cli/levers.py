@@ -83,7 +83,7 @@ def measure(name: str, args) -> int:
     config = args.levers / f'{name}.yaml'
     recorded = run_dir / LEVER_FILE                  # the lever the run folder was trained for
     if run_dir.exists() and (name in args.again or
-                             (recorded.exists() and recorded.read_text() != config.read_text())):
+                             (recorded.exists() and recorded.read_text() != lever_text(args.levers, name))):
         print(f'{name}: {"--again" if name in args.again else "the lever changed"}: '
               f'{run_dir} is trained anew', flush=True)
         shutil.rmtree(run_dir)
@@ -98,11 +98,14 @@ def measure(name: str, args) -> int:
             return code
     else:
         keep = fields.pop('keep', 'best')
+        if keep not in ('best', 'last'):
+            print(f'error: lever {name}: keep is best or last, not {keep!r}')
+            return 2
         code, fields = continued(name, fields, run_dir, args)
         if code:
             return code
         run_dir.mkdir(parents=True, exist_ok=True)
-        recorded.write_text(config.read_text())
+        recorded.write_text(lever_text(args.levers, name))
         fields_file = run_dir / 'lever_fields.yaml'     # the lever's fields, as train --config takes them
         fields_file.write_text(yaml.safe_dump(fields))
         print(f'{name}: training on {data} into {run_dir} (log {log}) ...', flush=True)
@@ -116,7 +119,7 @@ def measure(name: str, args) -> int:
             print(f'error: training {name} failed ({log})')
             return code
         training = {**training_summary(run_dir), 'machine': machine()}
-    found = {'lever': name, 'changes': description(config), 'config': config.read_text(), 'data': str(data),
+    found = {'lever': name, 'changes': description(config), 'config': lever_text(args.levers, name), 'data': str(data),
              'training': training}
     for feedback in (False, True):
         report = args.runs / f'lever_{name}{"_feedback" if feedback else ""}.json'
@@ -154,9 +157,14 @@ def continued(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
     if base is None:
         return 0, fields
     source = args.levers / f'{base}.yaml'
-    own = yaml.safe_load(source.read_text()) or {} if source.exists() else {}
-    if not source.exists() or any(f in own for f in (*BORROWING, 'continues', 'data')):
-        print(f'error: lever {name} continues {base}, which is not a lever that trains on --data in {args.levers}')
+    if not source.exists():
+        print(f'error: lever {name} continues {base}: no lever {base} in {args.levers}')
+        return 2, {}
+    own = yaml.safe_load(source.read_text()) or {}
+    other = [f for f in (*BORROWING, 'continues', 'data') if f in own]
+    if other:
+        print(f'error: lever {name} continues {base}, which has `{other[0]}: {own[other[0]]}`: a lever continues '
+              f'a lever that trains on --data itself (continue {own[other[0]]} instead, where that is one)')
         return 2, {}
     trained = args.runs / f'lever_{base}'
     if not (run_dir / 'checkpoint.pt').exists():
@@ -226,7 +234,17 @@ def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
 def measured(folder: Path, name: str) -> bool:
     """Whether LEVERS/NAME.json holds the figures of the lever's YAML as it is now."""
     path = folder / f'{name}.json'
-    return path.exists() and json.loads(path.read_text()).get('config') == (folder / f'{name}.yaml').read_text()
+    return path.exists() and json.loads(path.read_text()).get('config') == lever_text(folder, name)
+
+
+def lever_text(folder: Path, name: str) -> str:
+    """What the lever trains by: its YAML, and for ``continues: NAME`` NAME's YAML after it, so that a change
+    to either makes the lever stale (measured and trained anew)."""
+    text = (folder / f'{name}.yaml').read_text()
+    base = (yaml.safe_load(text) or {}).get('continues')
+    if isinstance(base, str) and base != name and (folder / f'{base}.yaml').exists():
+        text += f'# continues {base}, whose YAML is:\n' + (folder / f'{base}.yaml').read_text()
+    return text
 
 
 def description(path: Path) -> str:
@@ -238,7 +256,9 @@ def description(path: Path) -> str:
 
 
 def training_summary(run_dir: Path) -> dict:
-    """Epochs trained and training seconds, from RUN/train_log.csv."""
+    """Epochs trained and training seconds, from RUN/train_log.csv ({} where it logs none)."""
+    if not (run_dir / 'train_log.csv').exists():
+        return {}
     with open(run_dir / 'train_log.csv') as f:
         rows = list(csv.DictReader(f))
     return {'epochs': int(rows[-1]['epoch']), 'seconds': float(rows[-1]['seconds'])} if rows else {}

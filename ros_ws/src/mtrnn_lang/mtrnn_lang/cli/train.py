@@ -45,7 +45,8 @@ def add_arguments(parser):
     again.add_argument('--resume', action='store_true', help='continue from OUT/checkpoint.pt')
     again.add_argument('--restart', action='store_true',
                        help='train anew from epoch 0 where OUT already holds a training, replacing its checkpoint, '
-                            'best network and log (without --resume or --restart such a folder is refused)')
+                            'best network and logs; its SOMs (OUT/codec.npz) are reused, delete that file to fit '
+                            'them anew (without --resume or --restart such a folder is refused)')
     parser.add_argument('--keep', choices=['best', 'last'], default='best',
                         help='the network the run stands for (evaluate, --ship): best, the one with the lowest '
                              'validation RMS (OUT/best.pt; the last where nothing was validated), or last, the one '
@@ -110,6 +111,9 @@ def run(args) -> int:
         print(f'error: {args.out} already holds a training ({args.out / CHECKPOINT}); --resume continues it, '
               '--restart trains anew and replaces it, or give another --out')
         return 2
+    if args.restart:
+        import shutil
+        shutil.rmtree(args.out / 'tensorboard', ignore_errors=True)   # the old training's curves, not this one's
     split = split_of(pairs, validation)
     try:
         run = prepare(args.out, tr.steps, network, training, codec_config=coding, split=split)

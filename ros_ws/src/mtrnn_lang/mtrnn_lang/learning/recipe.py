@@ -62,6 +62,32 @@ class SplitMismatch(ValueError):
     the codec with another language code)."""
 
 
+class RecipeMismatch(SplitMismatch):
+    """A checkpoint in the run folder was trained with another network or other training settings."""
+
+
+#: TrainConfig fields a resumed training may change: when it stops, how often it checks and saves, and where
+#: and in what arithmetic it runs. Any other change would make one training of two recipes.
+RESUMABLE_CHANGES = ('epochs', 'patience', 'stop_relative', 'paper_stop', 'validate_every', 'checkpoint_every',
+                     'precision', 'device')
+
+
+def check_recipe(state: dict, prepared: 'Prepared', what: Path) -> None:
+    """Refuse to resume checkpoint ``what`` (its dict ``state``) with another network or training recipe."""
+    import json
+
+    def same(a, b):
+        return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    trained_net, trained = state.get('config') or {}, state.get('train_config') or {}
+    differ = [f'{k} {trained_net[k]!r}, now {v!r}' for k, v in prepared.network.as_dict().items()
+              if k in trained_net and not same(trained_net[k], v)]
+    differ += [f'{k} {trained[k]!r}, now {v!r}' for k, v in prepared.train.__dict__.items()
+               if k not in RESUMABLE_CHANGES and k in trained and not same(trained[k], v)]
+    if differ:
+        raise RecipeMismatch(f'{what} was trained with other settings ({"; ".join(differ)}); resuming it would make '
+                             'one training of two recipes: --restart trains anew, or give another --out folder')
+
+
 def split_of(held_out=(), validation=()) -> dict:
     """The record of which combinations a run keeps out of training (sorted, JSON-ready)."""
     return {'held_out': sorted([list(p) for p in held_out]), 'validation': sorted([list(p) for p in validation])}
@@ -151,6 +177,7 @@ def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = 
         state = torch.load(path, map_location='cpu', weights_only=True)
         check_split((state.get('meta') or {}).get('split'), prepared.split, path, log)
         check_groups(state['config'].get('io_groups', prepared.network.io_groups), prepared.codec, path)
+        check_recipe(state, prepared, path)
     validate = None
     if validation is not None and len(validation):
         def validate(model):
