@@ -218,7 +218,9 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int
     run = prepare(out, tr.steps, network=dict(tau_slow=tau_s, tau_fast=tau_f, n_slow=n_s, n_fast=n_f, seed=job.trial),
                   training={**plan.train, 'epochs': plan.epochs, 'seed': job.trial}, kind=job.model,
                   codec_config=plan.codec_config(), log=None, split=split_of(pairs))
+    prepared = time.perf_counter()
     history = fit(run, out, meta={'job': asdict(job)}, resume=True, progress=False, log=None)
+    trained = time.perf_counter()
     model, codec = run.model.eval(), run.codec
     result = {'job': asdict(job), 'epochs': history[-1]['epoch'] if history else 0,
               'loss': history[-1]['loss'] if history else float('nan'),
@@ -237,7 +239,10 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int
                                  progress=False)
         result['physics'] = [o.__dict__ for o in outcomes]
     result.update(analyse(job, model, codec, ds, Path(root), out))
-    result['seconds'] = time.perf_counter() - start
+    # A training resumed in a later sitting counts its earlier sittings too: its history's seconds go on
+    # across resumes. Beside them, this sitting's preparation and evaluation.
+    training = history[-1].get('seconds', trained - prepared) if history else trained - prepared
+    result['seconds'] = (prepared - start) + training + (time.perf_counter() - trained)
     write_json(out / RESULT, result)
     return result
 
