@@ -241,7 +241,7 @@ def run_job(job: Job, datasets: dict, root: str | Path, plan: Plan, threads: int
     result.update(analyse(job, model, codec, ds, Path(root), out))
     # A training resumed in a later sitting counts its earlier sittings too: its history's seconds go on
     # across resumes. Beside them, this sitting's preparation and evaluation.
-    training = history[-1].get('seconds', trained - prepared) if history else trained - prepared
+    training = history[-1]['seconds'] if history else trained - prepared
     result['seconds'] = (prepared - start) + training + (time.perf_counter() - trained)
     write_json(out / RESULT, result)
     return result

@@ -239,7 +239,7 @@ def _wall_time(jobs, by, runs) -> list[str]:
     how the run was split into sessions (timing.json)."""
     md = _section('Wall time', 'Each training with its evaluation, summed per experiment, and the machines and '
                   'arithmetic they ran on (trainings run side by side, one or more cores each).')
-    sessions = list(runs)    # every sitting, those that finished no training too (their time is in the total)
+    sessions = runs    # every sitting, those that finished no training too (their time is in the total)
     if sessions:
         md += [f'The run was split into {len(sessions)} sitting{"s" if len(sessions) > 1 else ""} of '
                '`mtrnn-lang paper` (each resumes the last: a training cut off by the end of a sitting continues '
