@@ -30,6 +30,18 @@ def test_cheapest_trainings_start_first_and_every_one_still_runs():
                                            'no-location_3x3_set1']
     assert [j.name for j in order[8:11]] == ['mtrnn_9x9_set1', 'mtrnn_9x9_set2', 'mtrnn_9x9_set3']
     assert order[-1].experiment == 'sweep'
+    sweep = [j.name for j in order if j.experiment == 'sweep']
+    assert sweep[0] == paper.ANALYSED == 'sweep_70-5-50-120_t0'   # the PCA and the claims' network first
+
+
+def test_only_names_experiments_or_trainings_and_refuses_unknown_names():
+    jobs = paper.jobs(paper.Plan.full())
+    assert paper.select(jobs, None) == jobs
+    chosen = paper.select(jobs, ['baseline', 'no-noun_9x9_set1'])
+    assert [j.name for j in chosen if j.experiment == 'removal'] == ['no-noun_9x9_set1']
+    assert sum(j.experiment == 'baseline' for j in chosen) == len(chosen) - 1 == 9
+    with pytest.raises(ValueError, match='no-nouns_9x9_set1'):
+        paper.select(jobs, ['removal', 'no-nouns_9x9_set1'])
 
 
 def test_weight_distance_is_the_two_norm_of_the_difference():

@@ -110,8 +110,9 @@ def other_sets(args) -> int:
     """--other-sets: the recipe trained with each set held out, then performed in physics, into DOCS/other_sets."""
     from ..experiments.paper import machine
     from ..learning.checkpoint import CHECKPOINT
+    from ..learning.training import training_summary
     from . import evaluate, options, train
-    from .levers import EPOCHS, STOP_RELATIVE, training_summary
+    from .levers import EPOCHS, STOP_RELATIVE
     if args.recipe is None or not args.recipe.is_file():
         print(f'error: --other-sets trains the recipe: give --recipe, the lever YAML `make train` trains '
               f'(the Makefile\'s RECIPE); got {args.recipe}')

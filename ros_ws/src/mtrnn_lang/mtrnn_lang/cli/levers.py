@@ -29,7 +29,6 @@ Each lever takes minutes to an hour and more (the table gives its training time 
 from __future__ import annotations
 
 import contextlib
-import csv
 import json
 import shutil
 from pathlib import Path
@@ -77,6 +76,7 @@ def run(args) -> int:
 def measure(name: str, args) -> int:
     """Train lever ``name`` with the `make train` recipe, then perform the validation combinations."""
     from ..experiments.paper import machine
+    from ..learning.training import training_summary
     from . import evaluate, options, train
     run_dir = args.runs / f'lever_{name}'
     log = args.runs / f'lever_{name}.log'
@@ -253,15 +253,6 @@ def description(path: Path) -> str:
         if line.startswith('#'):
             return line.lstrip('# ').strip()
     return path.stem
-
-
-def training_summary(run_dir: Path) -> dict:
-    """Epochs trained and training seconds, from RUN/train_log.csv ({} where it logs none)."""
-    if not (run_dir / 'train_log.csv').exists():
-        return {}
-    with open(run_dir / 'train_log.csv') as f:
-        rows = list(csv.DictReader(f))
-    return {'epochs': int(rows[-1]['epoch']), 'seconds': float(rows[-1]['seconds'])} if rows else {}
 
 
 def where(machine: dict | None) -> str:

@@ -39,9 +39,13 @@ def add_arguments(parser):
                              'core gives the most trainings per hour; more per training finish each one sooner, so '
                              'that a session that must end soon still finishes some')
     parser.add_argument('--address', help='a running Ray cluster to use instead (e.g. auto or HOST:PORT)')
-    parser.add_argument('--only', nargs='+', metavar='EXPERIMENT',
-                        choices=['sweep', 'generalisation', 'baseline', 'removal'],
-                        help='train only these experiments\' networks (the report shows what exists)')
+    parser.add_argument('--only', nargs='+', metavar='NAME',
+                        help='train only these experiments\' networks (sweep, generalisation, baseline, removal) '
+                             'or these trainings (e.g. sweep_70-5-50-120_t0, the network of the PCA and the claims; '
+                             '--list names them); the report shows what exists')
+    parser.add_argument('--list', action='store_true',
+                        help='list every training with its state (finished, the epoch it reached, not started) '
+                             'and exit')
     parser.add_argument('--report-only', action='store_true', help='write the report from what has finished')
     parser.add_argument('--readme', type=Path,
                         help='also rewrite the summary between this file\'s "<!-- mtrnn-lang paper: begin -->" and '
@@ -52,14 +56,21 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from ..experiments.paper import Plan, jobs, start_order, update_weight_distances, write_json
+    from ..experiments.paper import Plan, jobs, select, start_order, update_weight_distances, write_json
     from ..experiments.report import write_report
 
     plan = Plan.reduced(epochs=args.epochs) if args.quick else Plan.full(args.epochs)
     all_jobs = jobs(plan)
-    todo = [j for j in all_jobs if j.experiment in args.only] if args.only else all_jobs
+    try:
+        todo = select(all_jobs, args.only)
+    except ValueError as e:
+        print(f'error: --only: {e}')
+        return 2
     results = _finished(args.out, all_jobs)
     pending = start_order([j for j in todo if j.name not in results])
+    if args.list:
+        _list(args.out, plan, todo, results, pending)
+        return 0
     datasets = None
     if args.report_only:     # from the results alone: no demonstrations needed (a fresh checkout has none)
         seen = sorted({o['location'] for r in results.values() for o in r.get('physics', [])})
@@ -105,6 +116,19 @@ def run(args) -> int:
     total = sum(r['seconds'] for r in timing['runs'])
     print(f'report: {path} (this sitting {sitting["seconds"] / 60:.1f} min, all sittings {total / 60:.1f} min)')
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
+
+
+def _list(root: Path, plan, todo, results, pending) -> None:
+    """One line per training, in the order a run would start the unfinished ones after the finished ones."""
+    from ..learning.training import training_summary
+    for job in [j for j in todo if j.name in results] + pending:
+        if job.name in results:
+            state = f'finished ({results[job.name]["seconds"] / 60:.0f} min)'
+        else:
+            epochs = training_summary(root / 'runs' / job.name).get('epochs')
+            state = 'not started' if epochs is None else f'at epoch {epochs} of {plan.epochs}, resumes'
+        print(f'{job.name:28s} {job.experiment:15s} {state}')
+    print(f'{len(todo) - len(pending)} of {len(todo)} finished')
 
 
 def _datasets(data: Path) -> dict | None:

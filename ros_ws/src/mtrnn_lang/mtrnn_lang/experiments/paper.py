@@ -129,6 +129,10 @@ def setting_name(setting) -> str:
     return '-'.join(f'{x:g}' for x in setting)
 
 
+#: The all-combinations MTRNN of the default setting, trial 0: the network of the PCA figure and the claims.
+ANALYSED = f'sweep_{setting_name(DEFAULT_SETTING)}_t0'
+
+
 def jobs(plan: Plan) -> list[Job]:
     """Every training the report needs, each once (the removal baseline of 9x9 is the generalisation run)."""
     out = []
@@ -149,12 +153,26 @@ def jobs(plan: Plan) -> list[Job]:
 
 
 #: The order trainings start in: cheapest first (the 3x3 set's 54 sequences before the 9x9 set's 486), then
-#: the experiments whose tables say most, so that a session that ends mid-run leaves the most tables whole.
+#: the experiments whose tables say most, so that a session that ends mid-run leaves the most tables whole;
+#: within the sweep, the network of the PCA figure and the claims first.
 START_ORDER = ('generalisation', 'baseline', 'removal', 'sweep')
 
 
 def start_order(pending: list[Job]) -> list[Job]:
-    return sorted(pending, key=lambda j: (j.dataset != '3x3', START_ORDER.index(j.experiment)))
+    return sorted(pending, key=lambda j: (j.dataset != '3x3', START_ORDER.index(j.experiment), j.name != ANALYSED))
+
+
+def select(all_jobs: list[Job], only: list[str] | None) -> list[Job]:
+    """The jobs ``--only`` names, each by its experiment (``sweep``) or its own name (``sweep_70-5-50-120_t0``),
+    in ``all_jobs``' order; all of them without ``only``."""
+    if not only:
+        return list(all_jobs)
+    known = {j.experiment for j in all_jobs} | {j.name for j in all_jobs}
+    unknown = [w for w in only if w not in known]
+    if unknown:
+        raise ValueError(f'no experiment or training named {", ".join(unknown)}: name one of the experiments '
+                         f'{", ".join(START_ORDER)} or a training that `mtrnn-lang paper --list` shows')
+    return [j for j in all_jobs if j.experiment in only or j.name in only]
 
 
 def machine() -> dict:
@@ -287,7 +305,7 @@ def analyse(job: Job, model, codec, ds, root: Path, out: Path) -> dict:
                                                                   f'held out in {job.holdout}'))
             extra['figures'].append({'sequence': index, 'file': f'{FIGURES}/{path.name}', 'verb': ds.verbs[i],
                                      'noun': ds.nouns[i], 'location': int(ds.locations[i])})
-    if job.experiment == 'sweep' and tuple(job.setting) == DEFAULT_SETTING and job.trial == 0:
+    if job.name == ANALYSED:
         from . import plots
         cf, cs = context_trajectories(model, codec, ds)
         figures.mkdir(exist_ok=True)

@@ -23,6 +23,18 @@ from .bptt import minibatch
 from .checkpoint import BEST, CHECKPOINT, save_checkpoint
 from .mtrnn import MTRNN, target_entropy
 
+LOG = 'train_log.csv'     # RUN/train_log.csv: epoch, loss, loss per step, training seconds, validation RMS
+
+
+def training_summary(run_dir: Path) -> dict:
+    """Epochs trained and training seconds, from the last row of RUN/train_log.csv ({} where it logs none).
+    A training cut off resumes from its last checkpoint, at or before that epoch."""
+    if not (run_dir / LOG).exists():
+        return {}
+    with open(run_dir / LOG, newline='') as f:
+        rows = list(csv.DictReader(f))
+    return {'epochs': int(rows[-1]['epoch']), 'seconds': float(rows[-1]['seconds'])} if rows else {}
+
 
 @dataclass
 class TrainConfig:
@@ -146,7 +158,7 @@ def _train(model, targets, out, cfg, codec_arrays, meta, resume, progress, log, 
     if ended:                     # a finished training resumed stays as it ended, not one epoch longer
         log(f'{ended}; nothing to resume')
         return history
-    csv_path = out / 'train_log.csv'
+    csv_path = out / LOG
     new_csv = not csv_path.exists() or not resume
     with open(csv_path, 'w' if new_csv else 'a', newline='') as f:
         writer = csv.writer(f)
