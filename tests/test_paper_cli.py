@@ -105,14 +105,18 @@ def test_paper_lists_each_training_with_its_state(tmp_path):
     run = tmp_path / 'r' / 'runs'
     (run / 'mtrnn_3x3_set2').mkdir(parents=True)
     (run / 'mtrnn_3x3_set2' / 'result.json').write_text(json.dumps({'seconds': 600.0}))
-    (run / 'mtrnn_9x9_set1').mkdir()
-    (run / 'mtrnn_9x9_set1' / 'train_log.csv').write_text('epoch,loss,loss_per_step,seconds,validation_rms\r\n'
+    (run / 'mtrnn_9x9_set2').mkdir()
+    (run / 'mtrnn_9x9_set2' / 'train_log.csv').write_text('epoch,loss,loss_per_step,seconds,validation_rms\r\n'
                                                           '1,9.0,0.1,2.0,\r\n2,8.0,0.1,4.0,\r\n')
+    (run / 'mtrnn_9x9_set2' / 'checkpoint.pt').write_bytes(b'')
     r = paper('--out', str(tmp_path / 'r'), '--list', '--only', 'generalisation', 'mtrnn_3x3_set2')
     assert r.returncode == 0, r.stdout + r.stderr
-    lines = [x.split() for x in r.stdout.splitlines() if x.startswith(('mtrnn_', 'sweep_', 'no-'))]
-    assert lines == [['mtrnn_3x3_set2', 'removal', 'finished', '(10', 'min)'],
-                     ['mtrnn_9x9_set1', 'generalisation', 'at', 'epoch', '2', 'of', '2000,', 'resumes'],
-                     ['mtrnn_9x9_set2', 'generalisation', 'not', 'started'],
-                     ['mtrnn_9x9_set3', 'generalisation', 'not', 'started']], r.stdout
+    lines = [' '.join(x.split()) for x in r.stdout.splitlines() if x.startswith(('mtrnn_', 'sweep_', 'no-'))]
+    assert lines == ['mtrnn_3x3_set2 removal finished (10 min)',
+                     'mtrnn_9x9_set1 generalisation not started',
+                     'mtrnn_9x9_set2 generalisation at epoch 2 of 2000, resumes from its last checkpoint',
+                     'mtrnn_9x9_set3 generalisation not started'], r.stdout
     assert '1 of 4 finished' in r.stdout
+    (run / 'mtrnn_9x9_set2' / 'checkpoint.pt').unlink()       # a fresh checkout: the log without the checkpoint
+    r = paper('--out', str(tmp_path / 'r'), '--list', '--only', 'mtrnn_9x9_set2')
+    assert 'reached epoch 2 of 2000; its checkpoint is not here, so it starts again' in r.stdout, r.stdout

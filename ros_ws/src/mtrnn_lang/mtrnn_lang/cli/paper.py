@@ -120,13 +120,19 @@ def run(args) -> int:
 
 def _list(root: Path, plan, todo, results, pending) -> None:
     """One line per training, in the order a run would start the unfinished ones after the finished ones."""
+    from ..learning.checkpoint import CHECKPOINT
     from ..learning.training import training_summary
     for job in [j for j in todo if j.name in results] + pending:
+        folder = root / 'runs' / job.name
+        epochs = training_summary(folder).get('epochs')
         if job.name in results:
             state = f'finished ({results[job.name]["seconds"] / 60:.0f} min)'
+        elif epochs is None:
+            state = 'not started'
+        elif (folder / CHECKPOINT).exists():
+            state = f'at epoch {epochs} of {plan.epochs}, resumes from its last checkpoint'
         else:
-            epochs = training_summary(root / 'runs' / job.name).get('epochs')
-            state = 'not started' if epochs is None else f'at epoch {epochs} of {plan.epochs}, resumes'
+            state = f'reached epoch {epochs} of {plan.epochs}; its checkpoint is not here, so it starts again'
         print(f'{job.name:28s} {job.experiment:15s} {state}')
     print(f'{len(todo) - len(pending)} of {len(todo)} finished')
 
