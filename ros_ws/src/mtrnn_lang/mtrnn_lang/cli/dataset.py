@@ -22,8 +22,8 @@ def add_arguments(parser):
     sens.add_argument('folder', type=Path, help='a `mtrnn-lang record --out` folder')
     sens.add_argument('--sigmas', type=float, nargs='+', default=[0.0, 0.02, 0.04, 0.08],
                       help='RMS of the error added to the torso and arm targets, normalised joint units '
-                           '(default: 0 0.02 0.04 0.08; the shipped network\'s closed-loop RMS is 0.04 on '
-                           'trained and 0.11 on held-out combinations)')
+                           '(default: 0 0.02 0.04 0.08; compare the closed-loop RMS `mtrnn-lang evaluate` '
+                           'prints for a network)')
     sens.add_argument('--nouns', nargs='+', help='only these nouns (default: all)')
     sens.add_argument('--locations', type=int, nargs='+', help='only these locations (default: all six)')
     sens.add_argument('--json', type=Path, help='write {sigma: {achieved, total, by_verb}} to FILE')
