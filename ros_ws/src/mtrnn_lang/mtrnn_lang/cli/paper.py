@@ -124,7 +124,7 @@ def _list(root: Path, plan, todo, results, pending) -> None:
     from ..learning.training import training_summary
     for job in [j for j in todo if j.name in results] + pending:
         folder = root / 'runs' / job.name
-        epochs = training_summary(folder).get('epochs')
+        epochs = None if job.name in results else training_summary(folder).get('epochs')
         if job.name in results:
             state = f'finished ({results[job.name]["seconds"] / 60:.0f} min)'
         elif epochs is None:

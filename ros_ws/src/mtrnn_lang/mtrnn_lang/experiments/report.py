@@ -239,15 +239,14 @@ def _wall_time(jobs, by, runs) -> list[str]:
     how the run was split into sessions (timing.json)."""
     md = _section('Wall time', 'Each training with its evaluation, summed per experiment, and the machines and '
                   'arithmetic they ran on (trainings run side by side, one or more cores each).')
-    sessions = runs    # every sitting, those that finished no training too (their time is in the total)
-    if sessions:
-        md += [f'The run was split into {len(sessions)} sitting{"s" if len(sessions) > 1 else ""} of '
+    if runs:      # every sitting, those that finished no training too (their time is in the total)
+        md += [f'The run was split into {len(runs)} sitting{"s" if len(runs) > 1 else ""} of '
                '`mtrnn-lang paper` (each resumes the last: a training cut off by the end of a sitting continues '
                'from its last checkpoint where the folder was kept, and starts again on a fresh checkout, since '
                'checkpoints stay out of git):', '']
         md += [f'- {r["started"]}: {r["seconds"] / 60:.0f} min, '
                + (f'{r["trained"]} training{"s" if r["trained"] != 1 else ""} finished' if r.get('trained')
-                  else 'no training finished') for r in sessions]
+                  else 'no training finished') for r in runs]
         md += ['']
     rows = []
     for experiment in paper.START_ORDER:
