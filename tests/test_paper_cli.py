@@ -2,8 +2,11 @@
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -92,6 +95,53 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     assert (out / 'runs' / 'lstm_9x9_set1' / 'result.json').exists()
     timing = json.loads((out / 'timing.json').read_text())
     assert len(timing['runs']) == 2 and timing['runs'][1]['trained'] == 1
+
+
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
+def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signum):
+    """SIGTERM, or SIGINT even where the shell that started the run in the background left it ignored, ends the
+    sitting with its wall time and report saved and no Ray process left behind; a rerun resumes the training."""
+    out = tmp_path / 'report'
+    run = out / 'runs' / 'mtrnn_9x9_set1'
+    p = subprocess.Popen([sys.executable, '-m', 'mtrnn_lang.cli', 'paper', '--quick', '--epochs', '100000',
+                          '--data', str(demos), '--out', str(out), '--workers', '1', '--only', 'mtrnn_9x9_set1'],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                         env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'),
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    try:
+        deadline = time.monotonic() + 300
+        while not (run / 'checkpoint.pt').exists():      # the training is under way
+            assert p.poll() is None and time.monotonic() < deadline, p.stdout.read()[-3000:] if p.stdout else ''
+            time.sleep(0.5)
+        p.send_signal(signum)
+        stdout, _ = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 128 + signum, stdout[-3000:]
+    assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
+    time.sleep(2)       # Ray's GCS, raylet and workers, whose session is named after the run's process, went too
+    left = _processes_naming(rf'/session_[\d_-]+_{p.pid}\b')
+    assert not left, left
+    timing = json.loads((out / 'timing.json').read_text())
+    assert len(timing['runs']) == 1 and timing['runs'][0]['seconds'] > 0 and timing['runs'][0]['trained'] == 0
+    assert 'wall time' in (out / 'README.md').read_text()
+    assert not (run / 'result.json').exists()
+    r = paper('--quick', '--epochs', '100000', '--out', str(out), '--list', '--only', 'mtrnn_9x9_set1')
+    assert 'resumes from its last checkpoint' in r.stdout, r.stdout
+
+
+def _processes_naming(pattern: str) -> list[str]:
+    """The command lines of this machine's processes that match the regular expression."""
+    found = []
+    for cmdline in Path('/proc').glob('[0-9]*/cmdline'):
+        try:
+            line = cmdline.read_bytes().replace(b'\0', b' ').decode(errors='replace')
+        except OSError:         # the process has ended
+            continue
+        if re.search(pattern, line):
+            found.append(line)
+    return found
 
 
 def test_paper_names_missing_data(tmp_path):

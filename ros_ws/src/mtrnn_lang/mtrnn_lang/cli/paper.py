@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import time
 from pathlib import Path
 
@@ -109,13 +110,37 @@ def run(args) -> int:
             _summary_to(args.readme, path, plan, all_jobs, results)
         return path
     if pending and not args.report_only:
-        failed = _run_with_ray(pending, datasets, args, plan, results, save)
+        failed, stopped = _run_with_ray(pending, datasets, args, plan, results, save)
         if failed:
             print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
     path = save()
     total = sum(r['seconds'] for r in timing['runs'])
     print(f'report: {path} (this sitting {sitting["seconds"] / 60:.1f} min, all sittings {total / 60:.1f} min)')
+    if stopped:
+        print(f'stopped by {signal.Signals(stopped).name}: the unfinished trainings resume from their last '
+              'checkpoint when this command is run again')
+        return 128 + stopped
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
+
+
+class _StopOnSignals:
+    """From its making until restore(), SIGTERM and SIGINT end a sitting as Ctrl-C does (KeyboardInterrupt),
+    so that its wall time and the report are saved before it exits. SIGINT too is taken over, because a command
+    started in the background from a non-interactive shell inherits it ignored. ``signum`` names the signal
+    received; a second one while stopping does not interrupt the saving."""
+
+    def __init__(self):
+        self.signum = None
+        self._previous = {s: signal.signal(s, self._handler) for s in (signal.SIGTERM, signal.SIGINT)}
+
+    def _handler(self, signum, frame):
+        if self.signum is None:
+            self.signum = signum
+            raise KeyboardInterrupt
+
+    def restore(self) -> None:
+        for s, h in self._previous.items():
+            signal.signal(s, h)
 
 
 def _list(root: Path, plan, todo, results, pending) -> None:
@@ -169,9 +194,10 @@ def _finished(root: Path, all_jobs) -> dict:
     return {j.name: r for j in all_jobs if (r := finished(root, j)) is not None}
 
 
-def _run_with_ray(pending, datasets, args, plan, results, finished) -> list[str]:
+def _run_with_ray(pending, datasets, args, plan, results, finished) -> tuple[list[str], int | None]:
     """Each training a Ray task with its threads' CPUs; results arrive as they finish (``finished(1)`` is
-    called after each, ``finished(0)`` every SAVE_EVERY_S without one). Returns the failed names."""
+    called after each, ``finished(0)`` every SAVE_EVERY_S without one). Returns the failed names and the signal
+    that stopped the run early (None when every training ended)."""
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
     if not args.address:
         # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
@@ -188,8 +214,9 @@ def _run_with_ray(pending, datasets, args, plan, results, finished) -> list[str]
                  configure_logging=False)
         print(f'Ray on this machine: {args.workers} workers at {ray.get_runtime_context().gcs_address}, '
               f'{threads} thread{"s" if threads > 1 else ""} each')
-    failed = []
+    failed, stop = [], None
     try:
+        stop = _StopOnSignals()   # after ray.init, whose own SIGTERM handler would otherwise end the run
         data_ref = ray.put(datasets)
         task = ray.remote(num_cpus=threads, max_retries=0)(run_job)
         refs = {task.remote(j, data_ref, str(args.out.resolve()), plan, threads): j for j in pending}
@@ -210,6 +237,10 @@ def _run_with_ray(pending, datasets, args, plan, results, finished) -> list[str]
                 finished(1)     # outside the try: a report that fails is not a failed training
             bar.update()
         bar.close()
+    except KeyboardInterrupt:
+        return failed, (stop.signum if stop else None) or signal.SIGINT
     finally:
+        if stop:
+            stop.restore()
         ray.shutdown()
-    return failed
+    return failed, None
