@@ -4,7 +4,6 @@ Groups register through the mtrnn_lang.bench entry points (parser, sim, som, ...
 """
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
@@ -14,7 +13,8 @@ def add_arguments(parser):
                         help='run only the group NAME (e.g. sim) or figure NAME (e.g. sim.realtime_factor); '
                              'repeatable')
     parser.add_argument('--json', metavar='FILE', type=Path,
-                        help='also write {"figure.name": {"value", "unit", "target", "note"}} to FILE')
+                        help='also write {"machine": {"cpu", "cores", ...}, "figures": {"figure.name": {"value", '
+                             '"unit", "target", "note"}}} to FILE (the README\'s figures: docs/bench.json)')
     parser.add_argument('--list', action='store_true', help='list the registered groups and exit')
 
 
@@ -43,6 +43,7 @@ def run(args) -> int:
             print(f'{fig.name:40s} {fig.value:12.4g} {fig.unit:12s} target {fig.target:10s} {verdict}'
                   + (f'  ({fig.note})' if fig.note else ''), flush=True)
     if args.json:
-        args.json.write_text(json.dumps({f.name: f.as_json() for f in figures}, indent=2) + '\n')
+        from ..experiments.paper import machine, write_json
+        write_json(args.json, {'machine': machine(), 'figures': {f.name: f.as_json() for f in figures}})
         print(f'wrote {args.json}')
     return 0 if all(f.met is not False for f in figures) else 1
