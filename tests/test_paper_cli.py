@@ -86,6 +86,8 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     (kept / 'weight_distances.json').unlink()
     r = paper('--quick', '--data', str(tmp_path / 'none'), '--out', str(kept), '--report-only')
     assert r.returncode == 0 and f'{EXPECTED_JOBS - 4} already finished' in r.stdout, r.stdout[-3000:]
+    assert re.search(r'\| removal \| \d+/\d+ \| .* \| 4 \(\d+ min\) \|', (kept / 'README.md').read_text())
+    assert 'Left: 4 trainings, about' in (kept / 'README.md').read_text()    # and how long they will take
 
     # A rerun keeps what finished; a training whose result was lost is evaluated again from its checkpoint.
     (out / 'runs' / 'lstm_9x9_set1' / 'result.json').unlink()

@@ -109,6 +109,7 @@ def run(args) -> int:
         if args.readme:
             _summary_to(args.readme, path, plan, all_jobs, results)
         return path
+    stopped = None
     if pending and not args.report_only:
         failed, stopped = _run_with_ray(pending, datasets, args, plan, results, save)
         if failed:

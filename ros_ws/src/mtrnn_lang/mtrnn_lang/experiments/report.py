@@ -234,6 +234,14 @@ def _weights(root, plan, by) -> list[str]:
     return md + _table(['network', 'ours', 'paper'], rows)
 
 
+def _mean_seconds(results: list[dict]) -> float | None:
+    return sum(r.get('seconds', 0) for r in results) / len(results) if results else None
+
+
+def _duration(seconds: float) -> str:
+    return f'{seconds / 60:.0f} min' if seconds < 3600 else f'{seconds / 3600:.1f} h'
+
+
 def _wall_time(jobs, by, runs) -> list[str]:
     """Per experiment: trainings finished, their wall time (training and evaluation) and where they ran; and
     how the run was split into sessions (timing.json)."""
@@ -248,16 +256,31 @@ def _wall_time(jobs, by, runs) -> list[str]:
                + (f'{r["trained"]} training{"s" if r["trained"] != 1 else ""} finished' if r.get('trained')
                   else 'no training finished') for r in runs]
         md += ['']
-    rows = []
+    rows, left = [], []
+    finished = [r for r in by.values() if r]
+    overall = _mean_seconds(finished)
     for experiment in paper.START_ORDER:
         mine = [j for j in jobs if j.experiment == experiment]
         done = [by[j.name] for j in mine if by.get(j.name)]
         where = sorted({f'{r["machine"]["cpu"]} ({r["machine"]["precision"]}, {r["machine"]["torch_threads"]} '
                         f'thread{"s" if r["machine"]["torch_threads"] > 1 else ""})' for r in done if 'machine' in r})
         hours = sum(r.get('seconds', 0) for r in done) / 3600
+        waiting = [j for j in mine if not by.get(j.name)]
+        todo = len(waiting)
+        each = _mean_seconds([by[j.name] for j in mine if by.get(j.name) and j.dataset == waiting[0].dataset]) \
+            or _mean_seconds(done) or overall if waiting else None
+        if todo and each:
+            left.append(todo * each)
         rows.append([experiment, f'{len(done)}/{len(mine)}', f'{hours:.1f} h' if done else '–',
-                     f'{hours / len(done) * 60:.0f} min' if done else '–', '; '.join(where) or '–'])
-    return md + _table(['experiment', 'finished', 'wall time', 'per training', 'machine'], rows)
+                     f'{hours / len(done) * 60:.0f} min' if done else '–',
+                     f'{todo} ({_duration(todo * each)})' if todo and each else str(todo), '; '.join(where) or '–'])
+    md += _table(['experiment', 'finished', 'wall time', 'per training', 'left (estimate)', 'machine'], rows)
+    if left:
+        md += [f'Left: {len(jobs) - len(finished)} trainings, about '
+               f'{_duration(sum(left))} one after another at the finished ones\' mean time per training (of '
+               'their experiment on the same demonstrations, else of their experiment, else of all), on the '
+               'machines above.', '']
+    return md
 
 
 def _figures(root, plan, by) -> list[str]:
