@@ -266,16 +266,15 @@ def _wall_time(jobs, by, runs) -> list[str]:
                         f'thread{"s" if r["machine"]["torch_threads"] > 1 else ""})' for r in done if 'machine' in r})
         hours = sum(r.get('seconds', 0) for r in done) / 3600
         waiting = [j for j in mine if not by.get(j.name)]
-        todo = len(waiting)
-        each = _mean_seconds([by[j.name] for j in mine if by.get(j.name) and j.dataset == waiting[0].dataset]) \
-            or _mean_seconds(done) or overall if waiting else None
-        if todo and each:
-            left.append(todo * each)
+        estimate = sum(_mean_seconds([by[k.name] for k in mine if by.get(k.name) and k.dataset == j.dataset])
+                       or _mean_seconds(done) or overall or 0.0 for j in waiting)
+        left.append(estimate)
         rows.append([experiment, f'{len(done)}/{len(mine)}', f'{hours:.1f} h' if done else '–',
                      f'{hours / len(done) * 60:.0f} min' if done else '–',
-                     f'{todo} ({_duration(todo * each)})' if todo and each else str(todo), '; '.join(where) or '–'])
+                     f'{len(waiting)} ({_duration(estimate)})' if estimate else str(len(waiting)),
+                     '; '.join(where) or '–'])
     md += _table(['experiment', 'finished', 'wall time', 'per training', 'left (estimate)', 'machine'], rows)
-    if left:
+    if sum(left):
         md += [f'Left: {len(jobs) - len(finished)} trainings, about '
                f'{_duration(sum(left))} one after another at the finished ones\' mean time per training (of '
                'their experiment on the same demonstrations, else of their experiment, else of all), on the '
