@@ -12,8 +12,10 @@ The independent trainings run as Ray tasks, one core each: on this machine's
 cores by default, or on a Ray cluster with --address (DIR must then be on a
 filesystem the cluster's nodes share, and mtrnn_lang installed on them).
 Rerunning the command resumes: finished trainings are kept, half-finished ones
-continue from their last checkpoint. The full run is many hours on a laptop;
---quick runs every experiment small (a few minutes) to check the pipeline.
+continue from their last checkpoint. Ctrl-C or SIGTERM ends a sitting with its
+wall time and the report saved (exit status 128 + the signal). The full run is
+many hours on a laptop; --quick runs every experiment small (a few minutes) to
+check the pipeline.
 """
 from __future__ import annotations
 
