@@ -113,7 +113,10 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     try:
         deadline = time.monotonic() + 300
         while not (run / 'checkpoint.pt').exists():      # the training is under way
-            assert p.poll() is None and time.monotonic() < deadline, p.stdout.read()[-3000:] if p.stdout else ''
+            if p.poll() is not None or time.monotonic() > deadline:
+                if p.poll() is None:
+                    os.killpg(p.pid, signal.SIGKILL)
+                pytest.fail('no checkpoint: ' + p.communicate()[0][-3000:])
             time.sleep(0.5)
         p.send_signal(signum)
         stdout, _ = p.communicate(timeout=120)
@@ -122,8 +125,9 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 128 + signum, stdout[-3000:]
     assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
-    time.sleep(2)       # Ray's GCS, raylet and workers, whose session is named after the run's process, went too
-    left = _processes_naming(rf'/session_[\d_-]+_{p.pid}\b')
+    deadline = time.monotonic() + 15    # Ray's GCS, raylet and workers, their session named after the run, go too
+    while (left := _processes_naming(rf'/session_[\d_-]+_{p.pid}\b')) and time.monotonic() < deadline:
+        time.sleep(0.5)
     assert not left, left
     timing = json.loads((out / 'timing.json').read_text())
     assert len(timing['runs']) == 1 and timing['runs'][0]['seconds'] > 0 and timing['runs'][0]['trained'] == 0
