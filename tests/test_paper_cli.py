@@ -1,4 +1,5 @@
 """`mtrnn-lang paper --quick`: every experiment end to end on recorded bags, through Ray, and resuming."""
+import contextlib
 import json
 import os
 import re
@@ -116,19 +117,20 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
             if p.poll() is not None or time.monotonic() > deadline:
                 if p.poll() is None:
                     os.killpg(p.pid, signal.SIGKILL)
-                pytest.fail('no checkpoint: ' + p.communicate()[0][-3000:])
+                pytest.fail('no checkpoint: ' + p.communicate(timeout=60)[0][-3000:])
             time.sleep(0.5)
+        assert len(_in_session(p.pid)) > 2        # the run, Ray's GCS, raylet and the training's worker
         p.send_signal(signum)
         stdout, _ = p.communicate(timeout=120)
+        deadline = time.monotonic() + 15          # Ray's processes go with the run
+        while (left := _in_session(p.pid)) and time.monotonic() < deadline:
+            time.sleep(0.5)
+        assert not left, left
     finally:
-        if p.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
             os.killpg(p.pid, signal.SIGKILL)
     assert p.returncode == 128 + signum, stdout[-3000:]
     assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
-    deadline = time.monotonic() + 15    # Ray's GCS, raylet and workers, their session named after the run, go too
-    while (left := _processes_naming(rf'/session_[\d_-]+_{p.pid}\b')) and time.monotonic() < deadline:
-        time.sleep(0.5)
-    assert not left, left
     timing = json.loads((out / 'timing.json').read_text())
     assert len(timing['runs']) == 1 and timing['runs'][0]['seconds'] > 0 and timing['runs'][0]['trained'] == 0
     assert 'wall time' in (out / 'README.md').read_text()
@@ -137,16 +139,16 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     assert 'resumes from its last checkpoint' in r.stdout, r.stdout
 
 
-def _processes_naming(pattern: str) -> list[str]:
-    """The command lines of this machine's processes that match the regular expression."""
+def _in_session(sid: int) -> list[str]:
+    """The command lines of this machine's processes in session ``sid`` (field 6 of /proc/PID/stat)."""
     found = []
-    for cmdline in Path('/proc').glob('[0-9]*/cmdline'):
+    for stat in Path('/proc').glob('[0-9]*/stat'):
         try:
-            line = cmdline.read_bytes().replace(b'\0', b' ').decode(errors='replace')
-        except OSError:         # the process has ended
+            fields = stat.read_text().rsplit(')', 1)[1].split()     # after "pid (comm)"
+            if int(fields[3]) == sid:
+                found.append((stat.parent / 'cmdline').read_bytes().replace(b'\0', b' ').decode(errors='replace'))
+        except (OSError, IndexError, ValueError):     # the process has ended
             continue
-        if re.search(pattern, line):
-            found.append(line)
     return found
 
 

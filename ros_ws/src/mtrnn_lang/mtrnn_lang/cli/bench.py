@@ -14,7 +14,7 @@ def add_arguments(parser):
                              'repeatable')
     parser.add_argument('--json', metavar='FILE', type=Path,
                         help='also write {"machine": {"cpu", "cores", ...}, "figures": {"figure.name": {"value", '
-                             '"unit", "target", "note"}}} to FILE (the README\'s figures: docs/bench.json)')
+                             '"unit", "target", "note"}}} to FILE (`make bench`: out/bench.json)')
     parser.add_argument('--list', action='store_true', help='list the registered groups and exit')
 
 

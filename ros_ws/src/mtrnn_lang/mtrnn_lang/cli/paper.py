@@ -19,6 +19,7 @@ check the pipeline.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -91,17 +92,17 @@ def run(args) -> int:
     timing_path = args.out / 'timing.json'
     timing = json.loads(timing_path.read_text()) if timing_path.exists() else {'runs': []}
     shipped = json.loads(args.shipped.read_text()) if args.shipped and args.shipped.is_file() else None
-    start = time.perf_counter()
+    start, already = time.perf_counter(), len(results)
     sitting = {'started': time.strftime('%Y-%m-%d %H:%M:%S'), 'seconds': 0.0, 'trained': 0, 'quick': args.quick}
     if pending and not args.report_only:   # a sitting that trains; a report-only run is not one
         timing['runs'].append(sitting)
 
-    def save(finished: int = 0) -> Path:
+    def save() -> Path:
         """timing.json, the report and the README's summary, rewritten as each training finishes and every few
         minutes: a sitting cut off loses at most those minutes of its wall time."""
         if timing['runs'] and timing['runs'][-1] is sitting:
             sitting['seconds'] = time.perf_counter() - start
-            sitting['trained'] += finished
+            sitting['trained'] = len(results) - already
             write_json(timing_path, timing)
         update_weight_distances(args.out)     # the report and the summary read them
         runs = timing['runs']
@@ -111,35 +112,62 @@ def run(args) -> int:
         if args.readme:
             _summary_to(args.readme, path, plan, all_jobs, results)
         return path
-    stopped = None
+    stop = None
     if pending and not args.report_only:
-        failed, stopped = _run_with_ray(pending, datasets, args, plan, results, save)
+        stop = _StopOnSignals()
+        failed = _run_with_ray(pending, datasets, args, plan, results, save, stop)
+        stop.stopping()      # from here a signal is only noted: the last save below runs to its end
+        results.update(_finished(args.out, all_jobs))   # one that finished as the run was stopped counts too
         if failed:
             print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
     path = save()
     total = sum(r['seconds'] for r in timing['runs'])
     print(f'report: {path} (this sitting {sitting["seconds"] / 60:.1f} min, all sittings {total / 60:.1f} min)')
-    if stopped:
-        print(f'stopped by {signal.Signals(stopped).name}: the unfinished trainings resume from their last '
-              'checkpoint when this command is run again')
-        return 128 + stopped
+    if stop:
+        stop.restore()
+        if stop.signum:
+            print(f'stopped by {signal.Signals(stop.signum).name}: the unfinished trainings resume from their last '
+                  'checkpoint when this command is run again')
+            return 128 + stop.signum
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
 
 
 class _StopOnSignals:
     """From its making until restore(), SIGTERM and SIGINT end a sitting as Ctrl-C does (KeyboardInterrupt),
     so that its wall time and the report are saved before it exits. SIGINT too is taken over, because a command
-    started in the background from a non-interactive shell inherits it ignored. ``signum`` names the signal
-    received; a second one while stopping does not interrupt the saving."""
+    started in the background from a non-interactive shell inherits it ignored. ``signum`` names the first signal
+    received. Inside ``held()`` (a save) a signal is only noted and raised when the block ends, so that no file is
+    left half-written; after ``stopping()`` it is only noted."""
 
     def __init__(self):
         self.signum = None
-        self._previous = {s: signal.signal(s, self._handler) for s in (signal.SIGTERM, signal.SIGINT)}
+        self._holding = self._stopping = False
+        self._previous = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
+        self.install()
+
+    def install(self) -> None:
+        """Take the signals (again: ray.init puts in its own SIGTERM handler, which exits at once)."""
+        for s in self._previous:
+            signal.signal(s, self._handler)
 
     def _handler(self, signum, frame):
         if self.signum is None:
             self.signum = signum
+            if not (self._holding or self._stopping):
+                raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def held(self):
+        self._holding = True
+        try:
+            yield
+        finally:
+            self._holding = False
+        if self.signum is not None and not self._stopping:
             raise KeyboardInterrupt
+
+    def stopping(self) -> None:
+        self._stopping = True
 
     def restore(self) -> None:
         for s, h in self._previous.items():
@@ -180,6 +208,8 @@ def _datasets(data: Path) -> dict | None:
 
 
 def _summary_to(readme: Path, report: Path, plan, all_jobs, results) -> None:
+    from icub_sim_bridge.files import write_text_atomically
+
     from ..experiments.report import SUMMARY_BEGIN, SUMMARY_END, summary
     from .docs import rewrite_block
     text = readme.read_text() if readme.is_file() else ''
@@ -187,8 +217,8 @@ def _summary_to(readme: Path, report: Path, plan, all_jobs, results) -> None:
         print(f'note: {readme} has no {SUMMARY_BEGIN} ... {SUMMARY_END} block; the summary is not written')
         return
     link = os.path.relpath(os.path.abspath(report), os.path.abspath(readme.parent))
-    readme.write_text(rewrite_block(text, summary(report.parent, plan, all_jobs, results, link),
-                                    SUMMARY_BEGIN, SUMMARY_END))
+    write_text_atomically(readme, rewrite_block(text, summary(report.parent, plan, all_jobs, results, link),
+                                                SUMMARY_BEGIN, SUMMARY_END))
 
 
 def _finished(root: Path, all_jobs) -> dict:
@@ -197,10 +227,10 @@ def _finished(root: Path, all_jobs) -> dict:
     return {j.name: r for j in all_jobs if (r := finished(root, j)) is not None}
 
 
-def _run_with_ray(pending, datasets, args, plan, results, finished) -> tuple[list[str], int | None]:
-    """Each training a Ray task with its threads' CPUs; results arrive as they finish (``finished(1)`` is
-    called after each, ``finished(0)`` every SAVE_EVERY_S without one). Returns the failed names and the signal
-    that stopped the run early (None when every training ended)."""
+def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSignals) -> list[str]:
+    """Each training a Ray task with its threads' CPUs; results arrive as they finish (``save()`` is called after
+    each, and every SAVE_EVERY_S without one). Returns the failed names; a signal (``stop``) ends it early, with
+    Ray shut down."""
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
     if not args.address:
         # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
@@ -210,16 +240,16 @@ def _run_with_ray(pending, datasets, args, plan, results, finished) -> tuple[lis
 
     from ..experiments.paper import run_job
     threads = args.threads or max(1, (os.cpu_count() or 1) // max(1, args.workers))
-    if args.address:
-        ray.init(address=args.address, log_to_driver=False)
-    else:   # a private local cluster on loopback only, no dashboard
-        ray.init(num_cpus=max(1, args.workers) * threads, include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
-        print(f'Ray on this machine: {args.workers} workers at {ray.get_runtime_context().gcs_address}, '
-              f'{threads} thread{"s" if threads > 1 else ""} each')
-    failed, stop = [], None
+    failed = []
     try:
-        stop = _StopOnSignals()   # after ray.init, whose own SIGTERM handler would otherwise end the run
+        if args.address:
+            ray.init(address=args.address, log_to_driver=False)
+        else:   # a private local cluster on loopback only, no dashboard
+            ray.init(num_cpus=max(1, args.workers) * threads, include_dashboard=False, log_to_driver=False,
+                     configure_logging=False)
+            print(f'Ray on this machine: {args.workers} workers at {ray.get_runtime_context().gcs_address}, '
+                  f'{threads} thread{"s" if threads > 1 else ""} each')
+        stop.install()
         data_ref = ray.put(datasets)
         task = ray.remote(num_cpus=threads, max_retries=0)(run_job)
         refs = {task.remote(j, data_ref, str(args.out.resolve()), plan, threads): j for j in pending}
@@ -227,7 +257,8 @@ def _run_with_ray(pending, datasets, args, plan, results, finished) -> tuple[lis
         while refs:
             done, _ = ray.wait(list(refs), num_returns=1, timeout=SAVE_EVERY_S)
             if not done:        # nothing finished for a while: the sitting's wall time so far goes on disk
-                finished(0)
+                with stop.held():
+                    save()
                 continue
             job = refs.pop(done[0])
             try:
@@ -237,13 +268,13 @@ def _run_with_ray(pending, datasets, args, plan, results, finished) -> tuple[lis
                 failed.append(job.name)
                 tqdm.write(f'{job.name} failed: {str(exc).splitlines()[-1] if str(exc) else exc!r}')
             else:
-                finished(1)     # outside the try: a report that fails is not a failed training
+                with stop.held():
+                    save()      # outside the try: a report that fails is not a failed training
             bar.update()
         bar.close()
     except KeyboardInterrupt:
-        return failed, (stop.signum if stop else None) or signal.SIGINT
+        stop.signum = stop.signum or signal.SIGINT    # Ray's own Ctrl-C, should one reach here without ours
     finally:
-        if stop:
-            stop.restore()
+        stop.stopping()     # a second signal does not cut the shutdown short
         ray.shutdown()
-    return failed, None
+    return failed

@@ -246,7 +246,8 @@ def _wall_time(jobs, by, runs) -> list[str]:
     """Per experiment: trainings finished, their wall time (training and evaluation) and where they ran; and
     how the run was split into sessions (timing.json)."""
     md = _section('Wall time', 'Each training with its evaluation, summed per experiment, and the machines and '
-                  'arithmetic they ran on (trainings run side by side, one or more cores each).')
+                  'arithmetic they ran on (trainings run side by side, one or more cores each); and the trainings '
+                  'left, with an estimate of their time.')
     if runs:      # every sitting, those that finished no training too (their time is in the total)
         md += [f'The run was split into {len(runs)} sitting{"s" if len(runs) > 1 else ""} of '
                '`mtrnn-lang paper` (each resumes the last: a training cut off by the end of a sitting continues '
@@ -267,6 +268,7 @@ def _wall_time(jobs, by, runs) -> list[str]:
         hours = sum(r.get('seconds', 0) for r in done) / 3600
         waiting = [j for j in mine if not by.get(j.name)]
         estimate = sum(_mean_seconds([by[k.name] for k in mine if by.get(k.name) and k.dataset == j.dataset])
+                       or _mean_seconds([by[k.name] for k in jobs if by.get(k.name) and k.dataset == j.dataset])
                        or _mean_seconds(done) or overall or 0.0 for j in waiting)
         left.append(estimate)
         rows.append([experiment, f'{len(done)}/{len(mine)}', f'{hours:.1f} h' if done else '–',
@@ -277,8 +279,8 @@ def _wall_time(jobs, by, runs) -> list[str]:
     if sum(left):
         md += [f'Left: {len(jobs) - len(finished)} trainings, about '
                f'{_duration(sum(left))} one after another at the finished ones\' mean time per training (of '
-               'their experiment on the same demonstrations, else of their experiment, else of all), on the '
-               'machines above.', '']
+               'the same experiment on the same demonstrations, else of any on them, else of the same experiment, '
+               'else of all), on the machines above.', '']
     return md
 
 
