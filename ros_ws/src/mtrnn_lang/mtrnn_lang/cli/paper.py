@@ -115,8 +115,7 @@ def run(args) -> int:
     stop = None
     if pending and not args.report_only:
         stop = _StopOnSignals()
-        failed = _run_with_ray(pending, datasets, args, plan, results, save, stop)
-        stop.stopping()      # from here a signal is only noted: the last save below runs to its end
+        failed = _run_with_ray(pending, datasets, args, plan, results, save, stop)   # leaves stop.stopping()
         results.update(_finished(args.out, all_jobs))   # one that finished as the run was stopped counts too
         if failed:
             print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
@@ -275,6 +274,6 @@ def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSig
     except KeyboardInterrupt:
         stop.signum = stop.signum or signal.SIGINT    # Ray's own Ctrl-C, should one reach here without ours
     finally:
-        stop.stopping()     # a second signal does not cut the shutdown short
+        stop.stopping()     # from here a signal is only noted: Ray's shutdown and the last save run to their end
         ray.shutdown()
     return failed

@@ -238,6 +238,18 @@ def _mean_seconds(results: list[dict]) -> float | None:
     return sum(r.get('seconds', 0) for r in results) / len(results) if results else None
 
 
+def _estimated_seconds(job: Job, jobs: list[Job], by: dict) -> float:
+    """A waiting training's time: the finished ones' mean, of the same experiment on the same demonstrations,
+    else of any experiment on them, else of the same experiment, else of all; 0 when none has finished."""
+    finished = [j for j in jobs if by.get(j.name)]
+    for alike in (lambda j: j.experiment == job.experiment and j.dataset == job.dataset,
+                  lambda j: j.dataset == job.dataset, lambda j: j.experiment == job.experiment, lambda j: True):
+        mean = _mean_seconds([by[j.name] for j in finished if alike(j)])
+        if mean:
+            return mean
+    return 0.0
+
+
 def _duration(seconds: float) -> str:
     return f'{seconds / 60:.0f} min' if seconds < 3600 else f'{seconds / 3600:.1f} h'
 
@@ -258,8 +270,6 @@ def _wall_time(jobs, by, runs) -> list[str]:
                   else 'no training finished') for r in runs]
         md += ['']
     rows, left = [], []
-    finished = [r for r in by.values() if r]
-    overall = _mean_seconds(finished)
     for experiment in paper.START_ORDER:
         mine = [j for j in jobs if j.experiment == experiment]
         done = [by[j.name] for j in mine if by.get(j.name)]
@@ -267,9 +277,7 @@ def _wall_time(jobs, by, runs) -> list[str]:
                         f'thread{"s" if r["machine"]["torch_threads"] > 1 else ""})' for r in done if 'machine' in r})
         hours = sum(r.get('seconds', 0) for r in done) / 3600
         waiting = [j for j in mine if not by.get(j.name)]
-        estimate = sum(_mean_seconds([by[k.name] for k in mine if by.get(k.name) and k.dataset == j.dataset])
-                       or _mean_seconds([by[k.name] for k in jobs if by.get(k.name) and k.dataset == j.dataset])
-                       or _mean_seconds(done) or overall or 0.0 for j in waiting)
+        estimate = sum(_estimated_seconds(j, jobs, by) for j in waiting)
         left.append(estimate)
         rows.append([experiment, f'{len(done)}/{len(mine)}', f'{hours:.1f} h' if done else '–',
                      f'{hours / len(done) * 60:.0f} min' if done else '–',
@@ -277,7 +285,7 @@ def _wall_time(jobs, by, runs) -> list[str]:
                      '; '.join(where) or '–'])
     md += _table(['experiment', 'finished', 'wall time', 'per training', 'left (estimate)', 'machine'], rows)
     if sum(left):
-        md += [f'Left: {len(jobs) - len(finished)} trainings, about '
+        md += [f'Left: {sum(1 for j in jobs if not by.get(j.name))} trainings, about '
                f'{_duration(sum(left))} one after another at the finished ones\' mean time per training (of '
                'the same experiment on the same demonstrations, else of any on them, else of the same experiment, '
                'else of all), on the machines above.', '']
