@@ -49,6 +49,9 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     assert 'not run yet' not in readme
     physics = json.loads((out / 'runs' / 'mtrnn_9x9_set1' / 'result.json').read_text())['physics']
     assert len(physics) == 9 and {p['location'] for p in physics} == {1}   # set 1 at the recorded location
+    # The trainings run at the command's priority, not at Ray's niceness 15 for its workers.
+    machine = json.loads((out / 'runs' / 'mtrnn_9x9_set1' / 'result.json').read_text())['machine']
+    assert machine['niceness'] == os.nice(0), machine
     assert readme.count('| held |') + readme.count('| not held |') == 3
     for png in ('pca_contexts.png', 'sequence_61_set1.png'):
         assert (out / 'figures' / png).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -43,6 +43,10 @@ def add_arguments(parser):
                              'core gives the most trainings per hour; more per training finish each one sooner, so '
                              'that a session that must end soon still finishes some')
     parser.add_argument('--address', help='a running Ray cluster to use instead (e.g. auto or HOST:PORT)')
+    parser.add_argument('--nice', type=int, default=0, metavar='N',
+                        help='the trainings\' niceness on this machine (default 0: the command\'s priority. '
+                             'Ray\'s own default, 15, gives any other work on the machine the cores first, '
+                             'so that a training on several threads waits at each step). Not with --address')
     parser.add_argument('--only', nargs='+', metavar='NAME',
                         help='train only these experiments\' networks (sweep, generalisation, baseline, removal) '
                              'or these trainings (e.g. sweep_70-5-50-120_t0, the network of the PCA and the claims; '
@@ -234,6 +238,9 @@ def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSig
     if not args.address:
         # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
         os.environ['RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER'] = '0'
+        # Ray starts its workers at niceness 15: then any other process, Ray's own included, holds up a
+        # training's threads at every barrier. The trainings run at the command's priority unless --nice says.
+        os.environ['RAY_worker_niceness'] = str(args.nice)
     import ray
     from tqdm import tqdm
 

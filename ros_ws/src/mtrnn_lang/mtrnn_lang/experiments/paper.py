@@ -176,7 +176,8 @@ def select(all_jobs: list[Job], only: list[str] | None) -> list[Job]:
 
 
 def machine() -> dict:
-    """Where a training ran: the CPU's model name, its cores and PyTorch's threads (the report's wall times)."""
+    """Where a training ran: the CPU's model name, its cores, PyTorch's threads and the process's niceness (the
+    report's wall times)."""
     import platform
 
     import torch
@@ -185,7 +186,8 @@ def machine() -> dict:
     name = cpu_info('model name')
     cpu = name.split(':', 1)[1].strip() if name else platform.processor() or platform.machine()
     gpu = torch.cuda.get_device_name() if torch.cuda.is_available() else None
-    return {'cpu': cpu, 'cores': os.cpu_count(), 'torch_threads': torch.get_num_threads(), 'gpu': gpu}
+    return {'cpu': cpu, 'cores': os.cpu_count(), 'torch_threads': torch.get_num_threads(), 'gpu': gpu,
+            'niceness': os.nice(0)}
 
 
 def remove_input(ds, what: str):
