@@ -103,13 +103,15 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     assert len(timing['runs']) == 2 and timing['runs'][1]['trained'] == 1
 
 
-@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT, None])
 def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signum):
-    """SIGTERM, or SIGINT even where the shell that started the run in the background left it ignored, ends the
-    sitting with its wall time and report saved and no Ray process left behind; a rerun resumes the training."""
+    """SIGTERM, SIGINT even where the shell that started the run in the background left it ignored, or the
+    sitting's --time-limit (signum None) ends the sitting with its wall time and report saved and no Ray process
+    left behind; a rerun resumes the training."""
     out = tmp_path / 'report'
     run = out / 'runs' / 'mtrnn_9x9_set1'
-    p = subprocess.Popen([sys.executable, '-m', 'mtrnn_lang.cli', 'paper', '--quick', '--epochs', '100000',
+    limit = ['--time-limit', '1.5'] if signum is None else []
+    p = subprocess.Popen([sys.executable, '-m', 'mtrnn_lang.cli', 'paper', '--quick', '--epochs', '100000', *limit,
                           '--data', str(demos), '--out', str(out), '--workers', '1', '--only', 'mtrnn_9x9_set1'],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
                          env=dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'),
@@ -123,8 +125,9 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
                 pytest.fail('no checkpoint: ' + p.communicate(timeout=60)[0][-3000:])
             time.sleep(0.5)
         assert len(_in_session(p.pid)) > 2        # the run, Ray's GCS, raylet and the training's worker
-        p.send_signal(signum)
-        stdout, _ = p.communicate(timeout=120)
+        if signum is not None:
+            p.send_signal(signum)
+        stdout, _ = p.communicate(timeout=240)
         deadline = time.monotonic() + 15          # Ray's processes go with the run
         while (left := _in_session(p.pid)) and time.monotonic() < deadline:
             time.sleep(0.5)
@@ -132,9 +135,14 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(p.pid, signal.SIGKILL)
-    assert p.returncode == 128 + signum, stdout[-3000:]
-    assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
     timing = json.loads((out / 'timing.json').read_text())
+    if signum is None:
+        assert p.returncode == 75, stdout[-3000:]
+        assert 'stopped at the time limit (1.5 min)' in stdout, stdout[-3000:]
+        assert 90 <= timing['runs'][0]['seconds'] < 90 + 60, timing    # the limit, then Ray's shutdown and a save
+    else:
+        assert p.returncode == 128 + signum, stdout[-3000:]
+        assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
     assert len(timing['runs']) == 1 and timing['runs'][0]['seconds'] > 0 and timing['runs'][0]['trained'] == 0
     assert 'wall time' in (out / 'README.md').read_text()
     assert not (run / 'result.json').exists()
@@ -158,6 +166,8 @@ def _in_session(sid: int) -> list[str]:
 def test_paper_names_missing_data(tmp_path):
     r = paper('--quick', '--data', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'r'))
     assert r.returncode == 2 and 'mtrnn-lang record' in r.stdout
+    r = paper('--quick', '--data', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'r'), '--time-limit', '0')
+    assert r.returncode == 2 and 'more than 0' in r.stdout
     r = paper('--quick', '--out', str(tmp_path / 'r'), '--only', 'sweep_70-5-50-120_t9')
     assert r.returncode == 2 and 'no experiment or training named sweep_70-5-50-120_t9' in r.stdout, r.stdout
 

@@ -13,7 +13,8 @@ cores by default, or on a Ray cluster with --address (DIR must then be on a
 filesystem the cluster's nodes share, and mtrnn_lang installed on them).
 Rerunning the command resumes: finished trainings are kept, half-finished ones
 continue from their last checkpoint. Ctrl-C or SIGTERM ends a sitting with its
-wall time and the report saved (exit status 128 + the signal). The full run is
+wall time and the report saved (exit status 128 + the signal); so does
+--time-limit at its end (exit status 75, for a batch job's requeue). The full run is
 many hours on a laptop; --quick runs every experiment small (a few minutes) to
 check the pipeline.
 """
@@ -27,6 +28,7 @@ import time
 from pathlib import Path
 
 SAVE_EVERY_S = 300   # seconds between saves of the timing and the report while trainings run
+TIME_LIMIT_EXIT = 75   # EX_TEMPFAIL: the sitting reached --time-limit with trainings left; run it again
 
 
 def add_arguments(parser):
@@ -47,6 +49,10 @@ def add_arguments(parser):
                         help='the trainings\' niceness on this machine (default 0: the command\'s priority. '
                              'Ray\'s own default, 15, gives any other work on the machine the cores first, '
                              'so that a training on several threads waits at each step). Not with --address')
+    parser.add_argument('--time-limit', type=float, metavar='MIN',
+                        help='end the sitting after MIN minutes, as SIGTERM does (the wall time and the report '
+                             'saved; each unfinished training resumes from its last checkpoint, at most 25 epochs '
+                             'back) with exit status 75: for a session or a batch job with a time limit')
     parser.add_argument('--only', nargs='+', metavar='NAME',
                         help='train only these experiments\' networks (sweep, generalisation, baseline, removal) '
                              'or these trainings (e.g. sweep_70-5-50-120_t0, the network of the PCA and the claims; '
@@ -73,6 +79,9 @@ def run(args) -> int:
         todo = select(all_jobs, args.only)
     except ValueError as e:
         print(f'error: --only: {e}')
+        return 2
+    if args.time_limit is not None and not args.time_limit > 0:
+        print(f'error: --time-limit: give the minutes the sitting may run (more than 0), not {args.time_limit:g}')
         return 2
     results = _finished(args.out, all_jobs)
     pending = start_order([j for j in todo if j.name not in results])
@@ -119,7 +128,8 @@ def run(args) -> int:
     stop = None
     if pending and not args.report_only:
         stop = _StopOnSignals()
-        failed = _run_with_ray(pending, datasets, args, plan, results, save, stop)   # leaves stop.stopping()
+        deadline = start + 60 * args.time_limit if args.time_limit else None
+        failed = _run_with_ray(pending, datasets, args, plan, results, save, stop, deadline)   # leaves stopping()
         results.update(_finished(args.out, all_jobs))   # one that finished as the run was stopped counts too
         if failed:
             print(f'{len(failed)} trainings failed: {", ".join(failed)}; rerun to retry them')
@@ -132,6 +142,10 @@ def run(args) -> int:
             print(f'stopped by {signal.Signals(stop.signum).name}: the unfinished trainings resume from their last '
                   'checkpoint when this command is run again')
             return 128 + stop.signum
+        if stop.timed_out:
+            print(f'stopped at the time limit ({args.time_limit:g} min): the unfinished trainings resume from their '
+                  'last checkpoint when this command is run again')
+            return TIME_LIMIT_EXIT
     return 0 if len(results) == len(all_jobs) or args.only or args.report_only else 1
 
 
@@ -144,6 +158,7 @@ class _StopOnSignals:
 
     def __init__(self):
         self.signum = None
+        self.timed_out = False    # the sitting reached its --time-limit
         self._holding = self._stopping = False
         self._previous = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGINT)}
         self.install()
@@ -230,10 +245,11 @@ def _finished(root: Path, all_jobs) -> dict:
     return {j.name: r for j in all_jobs if (r := finished(root, j)) is not None}
 
 
-def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSignals) -> list[str]:
+def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSignals,
+                  deadline: float | None = None) -> list[str]:
     """Each training a Ray task with its threads' CPUs; results arrive as they finish (``save()`` is called after
-    each, and every SAVE_EVERY_S without one). Returns the failed names; a signal (``stop``) ends it early, with
-    Ray shut down."""
+    each, and every SAVE_EVERY_S without one). Returns the failed names; a signal (``stop``) or the
+    ``time.perf_counter()`` ``deadline`` (then ``stop.timed_out``) ends it early, with Ray shut down."""
     os.environ.setdefault('RAY_USAGE_STATS_ENABLED', '0')   # no usage reports leave the machine
     if not args.address:
         # Ray's processes otherwise talk over the machine's network address; this keeps them on loopback.
@@ -261,7 +277,11 @@ def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSig
         refs = {task.remote(j, data_ref, str(args.out.resolve()), plan, threads): j for j in pending}
         bar = tqdm(total=len(refs), unit='training', dynamic_ncols=True)
         while refs:
-            done, _ = ray.wait(list(refs), num_returns=1, timeout=SAVE_EVERY_S)
+            left = SAVE_EVERY_S if deadline is None else deadline - time.perf_counter()
+            if left <= 0:
+                stop.timed_out = True
+                break
+            done, _ = ray.wait(list(refs), num_returns=1, timeout=min(SAVE_EVERY_S, left))
             if not done:        # nothing finished for a while: the sitting's wall time so far goes on disk
                 with stop.held():
                     save()
