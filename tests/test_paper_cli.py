@@ -110,7 +110,7 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     left behind; a rerun resumes the training."""
     out = tmp_path / 'report'
     run = out / 'runs' / 'mtrnn_9x9_set1'
-    limit = ['--time-limit', '1.5'] if signum is None else []
+    limit = ['--time-limit', '2'] if signum is None else []
     p = subprocess.Popen([sys.executable, '-m', 'mtrnn_lang.cli', 'paper', '--quick', '--epochs', '100000', *limit,
                           '--data', str(demos), '--out', str(out), '--workers', '1', '--only', 'mtrnn_9x9_set1'],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
@@ -138,8 +138,8 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     timing = json.loads((out / 'timing.json').read_text())
     if signum is None:
         assert p.returncode == 75, stdout[-3000:]
-        assert 'stopped at the time limit (1.5 min)' in stdout, stdout[-3000:]
-        assert 90 <= timing['runs'][0]['seconds'] < 90 + 60, timing    # the limit, then Ray's shutdown and a save
+        assert 'stopped at the time limit (2 min)' in stdout, stdout[-3000:]
+        assert 120 <= timing['runs'][0]['seconds'] < 120 + 60, timing    # the limit, then Ray's shutdown and a save
     else:
         assert p.returncode == 128 + signum, stdout[-3000:]
         assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
