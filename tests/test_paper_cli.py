@@ -110,7 +110,7 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     left behind; a rerun resumes the training."""
     out = tmp_path / 'report'
     run = out / 'runs' / 'mtrnn_9x9_set1'
-    limit = ['--time-limit', '2'] if signum is None else []
+    limit = ['--time-limit', '2.5'] if signum is None else []
     p = subprocess.Popen([sys.executable, '-m', 'mtrnn_lang.cli', 'paper', '--quick', '--epochs', '100000', *limit,
                           '--data', str(demos), '--out', str(out), '--workers', '1', '--only', 'mtrnn_9x9_set1'],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
@@ -138,8 +138,8 @@ def test_a_stopped_sitting_saves_its_wall_time_and_report(demos, tmp_path, signu
     timing = json.loads((out / 'timing.json').read_text())
     if signum is None:
         assert p.returncode == 75, stdout[-3000:]
-        assert 'stopped at the time limit (2 min)' in stdout, stdout[-3000:]
-        assert 120 <= timing['runs'][0]['seconds'] < 120 + 60, timing    # the limit, then Ray's shutdown and a save
+        assert 'stopped at the time limit (2.5 min)' in stdout, stdout[-3000:]
+        assert 120 <= timing['runs'][0]['seconds'] < 150 + 60, timing   # the limit, less loading, plus a save
     else:
         assert p.returncode == 128 + signum, stdout[-3000:]
         assert f'stopped by {signal.Signals(signum).name}' in stdout, stdout[-3000:]
@@ -168,6 +168,8 @@ def test_paper_names_missing_data(tmp_path):
     assert r.returncode == 2 and 'mtrnn-lang record' in r.stdout
     r = paper('--quick', '--data', str(tmp_path / 'nothing'), '--out', str(tmp_path / 'r'), '--time-limit', '0')
     assert r.returncode == 2 and 'more than 0' in r.stdout
+    r = paper('--quick', '--out', str(tmp_path / 'r'), '--nice', '-5')
+    assert r.returncode == 2 and 'from 0 to 19' in r.stdout
     r = paper('--quick', '--out', str(tmp_path / 'r'), '--only', 'sweep_70-5-50-120_t9')
     assert r.returncode == 2 and 'no experiment or training named sweep_70-5-50-120_t9' in r.stdout, r.stdout
 

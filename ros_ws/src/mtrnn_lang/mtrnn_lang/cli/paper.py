@@ -46,13 +46,15 @@ def add_arguments(parser):
                              'that a session that must end soon still finishes some')
     parser.add_argument('--address', help='a running Ray cluster to use instead (e.g. auto or HOST:PORT)')
     parser.add_argument('--nice', type=int, default=0, metavar='N',
-                        help='the trainings\' niceness on this machine (default 0: the command\'s priority. '
-                             'Ray\'s own default, 15, gives any other work on the machine the cores first, '
-                             'so that a training on several threads waits at each step). Not with --address')
+                        help='added to the command\'s niceness for the trainings on this machine (default 0: '
+                             'the command\'s priority; 0-19. Ray\'s own default, 15, gives any other work on the '
+                             'machine the cores first, so that a training on several threads waits at each step). '
+                             'Not with --address')
     parser.add_argument('--time-limit', type=float, metavar='MIN',
-                        help='end the sitting after MIN minutes, as SIGTERM does (the wall time and the report '
-                             'saved; each unfinished training resumes from its last checkpoint, at most 25 epochs '
-                             'back) with exit status 75: for a session or a batch job with a time limit')
+                        help='end the sitting MIN minutes after the command started, as SIGTERM does (the wall '
+                             'time and the report saved, which takes some seconds more; each unfinished training '
+                             'resumes from its last checkpoint, every 25 epochs) with exit status 75: for a session '
+                             'or a batch job with a time limit')
     parser.add_argument('--only', nargs='+', metavar='NAME',
                         help='train only these experiments\' networks (sweep, generalisation, baseline, removal) '
                              'or these trainings (e.g. sweep_70-5-50-120_t0, the network of the PCA and the claims; '
@@ -70,6 +72,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    begun = time.perf_counter()     # --time-limit counts from here
     from ..experiments.paper import Plan, jobs, select, start_order, update_weight_distances, write_json
     from ..experiments.report import write_report
 
@@ -82,6 +85,12 @@ def run(args) -> int:
         return 2
     if args.time_limit is not None and not args.time_limit > 0:
         print(f'error: --time-limit: give the minutes the sitting may run (more than 0), not {args.time_limit:g}')
+        return 2
+    if not 0 <= args.nice <= 19:
+        print(f'error: --nice: a number from 0 to 19, not {args.nice}')
+        return 2
+    if args.nice and args.address:
+        print('error: --nice is for the trainings on this machine; a Ray cluster (--address) runs them at its own')
         return 2
     results = _finished(args.out, all_jobs)
     pending = start_order([j for j in todo if j.name not in results])
@@ -128,7 +137,7 @@ def run(args) -> int:
     stop = None
     if pending and not args.report_only:
         stop = _StopOnSignals()
-        deadline = start + 60 * args.time_limit if args.time_limit else None
+        deadline = begun + 60 * args.time_limit if args.time_limit else None
         failed = _run_with_ray(pending, datasets, args, plan, results, save, stop, deadline)   # leaves stopping()
         results.update(_finished(args.out, all_jobs))   # one that finished as the run was stopped counts too
         if failed:
@@ -142,7 +151,7 @@ def run(args) -> int:
             print(f'stopped by {signal.Signals(stop.signum).name}: the unfinished trainings resume from their last '
                   'checkpoint when this command is run again')
             return 128 + stop.signum
-        if stop.timed_out:
+        if stop.timed_out and any(j.name not in results for j in pending):
             print(f'stopped at the time limit ({args.time_limit:g} min): the unfinished trainings resume from their '
                   'last checkpoint when this command is run again')
             return TIME_LIMIT_EXIT
@@ -278,10 +287,10 @@ def _run_with_ray(pending, datasets, args, plan, results, save, stop: _StopOnSig
         bar = tqdm(total=len(refs), unit='training', dynamic_ncols=True)
         while refs:
             left = SAVE_EVERY_S if deadline is None else deadline - time.perf_counter()
-            if left <= 0:
+            done, _ = ray.wait(list(refs), num_returns=1, timeout=max(0.0, min(SAVE_EVERY_S, left)))
+            if not done and deadline is not None and left <= SAVE_EVERY_S:   # the time limit: run() saves
                 stop.timed_out = True
                 break
-            done, _ = ray.wait(list(refs), num_returns=1, timeout=min(SAVE_EVERY_S, left))
             if not done:        # nothing finished for a while: the sitting's wall time so far goes on disk
                 with stop.held():
                     save()
