@@ -204,7 +204,11 @@ def _removal(plan, by) -> list[str]:
     md = _section('Experiment 3: input removal',
                   'The verb, the noun or the object location (the six head joints) set to 0 in every step before SOM '
                   'coding. Motor output only: training error = closed-loop RMS on the trained combinations, '
-                  'generalisation error = on the held-out ones. Paper values in brackets.')
+                  'generalisation error = on the held-out ones. Paper values in brackets. Each held-out set leaves '
+                  'out verb–noun pairs at all six locations, so every verb–location pair of a held-out sequence was '
+                  'trained: without the noun, a held-out sequence differs from the trained ones only where the noun '
+                  'shapes the motion (approach height, stand-off, grip), which the head joints, fixating the object, '
+                  'partly show. Compare its generalisation error with its training error.')
     for dataset, base in (('3x3', 'mtrnn_3x3_{}'), ('9x9', 'mtrnn_9x9_{}')):
         tests = paper.TESTS[dataset] if not plan.quick else ('set1',)
         rows = []
