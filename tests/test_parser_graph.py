@@ -15,9 +15,11 @@ def test_parser_answers_over_dds_and_survives_bad_input(ros_env, ros_node, tmp_p
     with Graph(default_graph(tmp_path / 'graph.yaml', ('command_parser',)), env=ros_env, log_dir=tmp_path) as graph:
         statuses, semantic = [], []
         pub = ros_node.create_publisher(String, '/command', 10)
-        ros_node.create_subscription(DiagnosticStatus, '/command_status', statuses.append, 10)
+        status_sub = ros_node.create_subscription(DiagnosticStatus, '/command_status', statuses.append, 10)
         sem_sub = ros_node.create_subscription(Float32MultiArray, '/semantic_command', semantic.append, 10)
-        assert spin_until(ros_node, lambda: pub.get_subscription_count() and sem_sub.get_publisher_count(), 30)
+        # Every link discovered, the answers' too: else the first answer may go out before it has a reader.
+        assert spin_until(ros_node, lambda: pub.get_subscription_count() and status_sub.get_publisher_count()
+                          and sem_sub.get_publisher_count(), 30)
 
         def ask(text):
             n = len(statuses)

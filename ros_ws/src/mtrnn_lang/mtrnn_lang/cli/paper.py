@@ -53,8 +53,8 @@ def add_arguments(parser):
     parser.add_argument('--time-limit', type=float, metavar='MIN',
                         help='end the sitting MIN minutes after the command started, as SIGTERM does (the wall '
                              'time and the report saved, which takes some seconds more; each unfinished training '
-                             'resumes from its last checkpoint, every 25 epochs) with exit status 75: for a session '
-                             'or a batch job with a time limit')
+                             'resumes from its last checkpoint, saved every 25 epochs) with exit status 75: for a '
+                             'session or a batch job with a time limit')
     parser.add_argument('--only', nargs='+', metavar='NAME',
                         help='train only these experiments\' networks (sweep, generalisation, baseline, removal) '
                              'or these trainings (e.g. sweep_70-5-50-120_t0, the network of the PCA and the claims; '
