@@ -34,6 +34,19 @@ def test_cheapest_trainings_start_first_and_every_one_still_runs():
     assert sweep[0] == paper.ANALYSED == 'sweep_70-5-50-120_t0'   # the PCA and the claims' network first
 
 
+def test_trainings_with_a_checkpoint_resume_before_any_other_starts(tmp_path):
+    jobs = paper.jobs(paper.Plan.full())
+    for name in ('no-location_9x9_set2', 'sweep_70-5-20-60_t1'):   # part-trained: a checkpoint and no result
+        (tmp_path / 'runs' / name).mkdir(parents=True)
+        (tmp_path / 'runs' / name / 'checkpoint.pt').write_bytes(b'')
+    (tmp_path / 'runs' / 'gru_9x9_set1').mkdir()                     # a folder alone resumes nothing
+    resuming = paper.resuming(tmp_path, jobs)
+    assert resuming == {'no-location_9x9_set2', 'sweep_70-5-20-60_t1'}
+    order = [j.name for j in paper.start_order(jobs, resuming)]
+    assert order[:2] == ['no-location_9x9_set2', 'sweep_70-5-20-60_t1']   # in the usual order among themselves
+    assert order[2:] == [j.name for j in paper.start_order([j for j in jobs if j.name not in resuming])]
+
+
 def test_only_names_experiments_or_trainings_and_refuses_unknown_names():
     jobs = paper.jobs(paper.Plan.full())
     assert paper.select(jobs, None) == jobs

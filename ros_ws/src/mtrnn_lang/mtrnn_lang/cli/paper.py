@@ -73,7 +73,7 @@ def add_arguments(parser):
 
 def run(args) -> int:
     begun = time.perf_counter()     # --time-limit counts from here
-    from ..experiments.paper import Plan, jobs, select, start_order, update_weight_distances, write_json
+    from ..experiments.paper import Plan, jobs, resuming, select, start_order, update_weight_distances, write_json
     from ..experiments.report import write_report
 
     plan = Plan.reduced(epochs=args.epochs) if args.quick else Plan.full(args.epochs)
@@ -93,7 +93,8 @@ def run(args) -> int:
         print('error: --nice is for the trainings on this machine; a Ray cluster (--address) runs them at its own')
         return 2
     results = _finished(args.out, all_jobs)
-    pending = start_order([j for j in todo if j.name not in results])
+    pending = [j for j in todo if j.name not in results]
+    pending = start_order(pending, resuming(args.out, pending))
     if args.list:
         _list(args.out, plan, todo, results, pending)
         return 0

@@ -152,14 +152,23 @@ def jobs(plan: Plan) -> list[Job]:
     return out
 
 
-#: The order trainings start in: cheapest first (the 3x3 set's 54 sequences before the 9x9 set's 486), then
-#: the experiments whose tables say most, so that a session that ends mid-run leaves the most tables whole;
-#: within the sweep, the network of the PCA figure and the claims first.
+#: The order trainings start in: those that resume from a checkpoint first (a sitting that ends mid-run then
+#: leaves the least training unfinished), then the cheapest (the 3x3 set's 54 sequences before the 9x9 set's
+#: 486), then the experiments whose tables say most, so that a session that ends mid-run leaves the most
+#: tables whole; within the sweep, the network of the PCA figure and the claims first.
 START_ORDER = ('generalisation', 'baseline', 'removal', 'sweep')
 
 
-def start_order(pending: list[Job]) -> list[Job]:
-    return sorted(pending, key=lambda j: (j.dataset != '3x3', START_ORDER.index(j.experiment), j.name != ANALYSED))
+def start_order(pending: list[Job], resuming=frozenset()) -> list[Job]:
+    """``pending`` in the order they start; ``resuming``: the names of those with a checkpoint to resume."""
+    return sorted(pending, key=lambda j: (j.name not in resuming, j.dataset != '3x3',
+                                          START_ORDER.index(j.experiment), j.name != ANALYSED))
+
+
+def resuming(root: Path, pending: list[Job]) -> set[str]:
+    """The names of the trainings in ``pending`` that resume from a checkpoint under ``root``/runs."""
+    from ..learning.checkpoint import CHECKPOINT
+    return {j.name for j in pending if (Path(root) / 'runs' / j.name / CHECKPOINT).is_file()}
 
 
 def select(all_jobs: list[Job], only: list[str] | None) -> list[Job]:
