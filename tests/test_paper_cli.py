@@ -185,9 +185,9 @@ def test_paper_lists_each_training_with_its_state(tmp_path):
     r = paper('--out', str(tmp_path / 'r'), '--list', '--only', 'generalisation', 'mtrnn_3x3_set2')
     assert r.returncode == 0, r.stdout + r.stderr
     lines = [' '.join(x.split()) for x in r.stdout.splitlines() if x.startswith(('mtrnn_', 'sweep_', 'no-'))]
-    assert lines == ['mtrnn_3x3_set2 removal finished (10 min)',
-                     'mtrnn_9x9_set1 generalisation not started',
+    assert lines == ['mtrnn_3x3_set2 removal finished (10 min)',     # the finished, then in the order they start:
                      'mtrnn_9x9_set2 generalisation at epoch 2 of 2000, resumes from its last checkpoint',
+                     'mtrnn_9x9_set1 generalisation not started',
                      'mtrnn_9x9_set3 generalisation not started'], r.stdout
     assert '1 of 4 finished' in r.stdout
     (run / 'mtrnn_9x9_set2' / 'checkpoint.pt').unlink()       # a fresh checkout: the log without the checkpoint
