@@ -94,9 +94,10 @@ def run(args) -> int:
         return 2
     results = _finished(args.out, all_jobs)
     pending = [j for j in todo if j.name not in results]
-    pending = start_order(pending, resuming(args.out, pending))
+    resume = resuming(args.out, pending)
+    pending = start_order(pending, resume)
     if args.list:
-        _list(args.out, plan, todo, results, pending)
+        _list(args.out, plan, todo, results, pending, resume)
         return 0
     datasets = None
     if args.report_only:     # from the results alone: no demonstrations needed (a fresh checkout has none)
@@ -202,9 +203,8 @@ class _StopOnSignals:
             signal.signal(s, h)
 
 
-def _list(root: Path, plan, todo, results, pending) -> None:
+def _list(root: Path, plan, todo, results, pending, resume) -> None:
     """One line per training, in the order a run would start the unfinished ones after the finished ones."""
-    from ..learning.checkpoint import CHECKPOINT
     from ..learning.training import training_summary
     for job in [j for j in todo if j.name in results] + pending:
         folder = root / 'runs' / job.name
@@ -213,7 +213,7 @@ def _list(root: Path, plan, todo, results, pending) -> None:
             state = f'finished ({results[job.name]["seconds"] / 60:.0f} min)'
         elif epochs is None:
             state = 'not started'
-        elif (folder / CHECKPOINT).exists():
+        elif job.name in resume:
             state = f'at epoch {epochs} of {plan.epochs}, resumes from its last checkpoint'
         else:
             state = f'reached epoch {epochs} of {plan.epochs}; its checkpoint is not here, so it starts again'
