@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from mtrnn_lang.learning.recipe import CODEC, SplitMismatch, fit, prepare, split_of
+from mtrnn_lang.learning.baselines import KINDS
+from mtrnn_lang.learning.recipe import CODEC, RecipeMismatch, SplitMismatch, fit, prepare, split_of
 from som_codec.codec import Codec, CodecConfig
 from som_codec.som import SomConfig
 
@@ -36,6 +37,20 @@ def test_a_checkpoint_of_another_split_is_not_resumed(tmp_path):
     run.split = split_of([('c', 'd')])        # as if the codec had been replaced by one of another split
     with pytest.raises(SplitMismatch):
         fit(run, tmp_path, resume=True, progress=False, log=None)
+
+
+@pytest.mark.parametrize('kind', KINDS)
+def test_each_kind_of_network_resumes_its_own_checkpoint_and_refuses_another_size(tmp_path, kind):
+    # A baseline is sized from the MTRNN config (a CTRNN has one context layer: n_slow 0), so its checkpoint
+    # records other sizes than the reference it was built from; resuming it with the same recipe goes on.
+    run = prepare(tmp_path, _steps(), NETWORK, TRAINING, kind=kind, codec_config=SMALL, log=None)
+    fit(run, tmp_path, progress=False, log=None)
+    again = prepare(tmp_path, _steps(), NETWORK, dict(TRAINING, epochs=3), kind=kind, codec_config=SMALL, log=None)
+    assert fit(again, tmp_path, resume=True, progress=False, log=None)[-1]['epoch'] == 3
+    bigger = prepare(tmp_path, _steps(), dict(NETWORK, n_fast=12), dict(TRAINING, epochs=4), kind=kind,
+                     codec_config=SMALL, log=None)
+    with pytest.raises(RecipeMismatch):
+        fit(bigger, tmp_path, resume=True, progress=False, log=None)
 
 
 def test_a_codec_written_before_splits_were_recorded_is_trusted_with_a_line(tmp_path):

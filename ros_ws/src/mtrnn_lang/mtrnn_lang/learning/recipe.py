@@ -79,7 +79,9 @@ def check_recipe(state: dict, prepared: 'Prepared', what: Path) -> None:
     def same(a, b):
         return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
     trained_net, trained = state.get('config') or {}, state.get('train_config') or {}
-    differ = [f'{k} {trained_net[k]!r}, now {v!r}' for k, v in prepared.network.as_dict().items()
+    # The network as built, not the MTRNN config it was sized from: a CTRNN baseline is an MTRNN with one
+    # context layer (n_slow 0), so its checkpoint's sizes differ from the reference's by design.
+    differ = [f'{k} {trained_net[k]!r}, now {v!r}' for k, v in prepared.model.config.as_dict().items()
               if k in trained_net and not same(trained_net[k], v)]
     differ += [f'{k} {trained[k]!r}, now {v!r}' for k, v in prepared.train.__dict__.items()
                if k not in RESUMABLE_CHANGES and k in trained and not same(trained[k], v)]
