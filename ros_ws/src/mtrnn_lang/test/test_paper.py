@@ -77,6 +77,23 @@ def _toy(labels_v, labels_n, traj):
                    list(range(n)), [True] * n, [''] * n, load_dictionary('9x9'))
 
 
+def test_motion_spread_is_large_across_the_words_that_shape_the_motion_and_zero_across_the_rest():
+    """Dataset.motion_spread (`dataset info`): a motion of the verb and location alone spreads across the verbs of
+    a noun, not across the nouns of a verb; a noun's offset makes its own spread, of the offset's size."""
+    from som_codec.layout import MODALITIES
+    verbs, nouns = ['lift', 'push'] * 8, ['ball'] * 4 + ['cup'] * 4 + ['car'] * 4 + ['modi'] * 4
+    ds = _toy(verbs, nouns, None)
+    ds.locations = [i // 2 % 2 for i in range(16)]     # each verb with each noun at both locations
+    ds.steps[..., MODALITIES['motor']] = np.array([0.8 if v == 'lift' else 0.2 for v in verbs])[:, None, None]
+    assert ds.motion_spread('noun', 'verb') == pytest.approx({'lift': 0.0, 'push': 0.0})
+    assert ds.motion_spread('verb', 'noun') == pytest.approx(dict.fromkeys(['ball', 'cup', 'car', 'modi'], 0.3))
+    ds.steps[[i for i, n in enumerate(nouns) if n == 'cup'], :, MODALITIES['motor']] += 0.04
+    spread = ds.motion_spread('noun', 'verb')           # one noun of four off by 0.04: sqrt(3) 0.04 / 4 about it
+    assert spread == pytest.approx({'lift': np.sqrt(3) * 0.01, 'push': np.sqrt(3) * 0.01}, rel=1e-5)
+    with pytest.raises(ValueError, match='across one of'):
+        ds.motion_spread('noun', 'noun')
+
+
 def test_explained_variance_finds_the_grouping_that_shapes_the_trajectories():
     rng = np.random.default_rng(0)
     verbs = ['lift', 'push'] * 8

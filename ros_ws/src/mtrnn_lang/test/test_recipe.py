@@ -147,6 +147,54 @@ def test_input_noise_moves_only_the_fed_back_motor_code_and_is_drawn_again_each_
     assert len(history) == 2 and all(np.isfinite(h['loss']) for h in history)
 
 
+def test_noun_dropout_withholds_the_noun_of_a_drawn_share_of_the_sequences_each_epoch(tmp_path):
+    """noun_dropout.NounDropout: each epoch the sequences drawn (from the seed and the epoch alone) have the noun's
+    units uniform at every step, everything else as the targets, or the input noise, have it; the joint 2-D map
+    has no noun units and is refused; a recipe with noun dropout and input noise trains."""
+    import torch
+
+    from mtrnn_lang.learning.drift import DriftedInputs
+    from mtrnn_lang.learning.noun_dropout import NounDropout
+    from mtrnn_lang.learning.training import step_major
+
+    factorised = CodecConfig(**{**SMALL.__dict__, 'language_code': 'factorised',
+                                'language': SomConfig(rows=2, cols=4, epochs=2)})
+    steps = np.random.default_rng(3).uniform(0.1, 0.9, (40, 12, 43))
+    codec = Codec.fit(steps, factorised, log=None)
+    targets = step_major(torch.from_numpy(codec.encode(steps).astype(np.float32)))
+    dropout = NounDropout(codec, targets, 0.5, seed=1)
+    noun = dropout.units
+    assert noun == slice(4, 8) and codec.groups['language'] == slice(0, 8)
+    first, rows = dropout(3).clone(), dropout.dropped(3).tolist()
+    assert 8 < len(rows) < 32 and first.stride() == targets.stride()
+    kept = sorted(set(range(40)) - set(rows))
+    torch.testing.assert_close(first[rows][..., noun], torch.full((len(rows), 12, 4), 0.25), rtol=0, atol=0)
+    assert not torch.allclose(targets[rows][..., noun], first[rows][..., noun])
+    torch.testing.assert_close(first[kept], targets[kept], rtol=0, atol=0)
+    for other in (slice(0, noun.start), slice(noun.stop, None)):          # the verb and the joints untouched
+        torch.testing.assert_close(first[..., other], targets[..., other], rtol=0, atol=0)
+    later = dropout(4)                                                  # another draw; epoch 3's noun restored
+    assert set(dropout.dropped(4).tolist()) != set(rows)
+    back = sorted(set(rows) - set(dropout.dropped(4).tolist()))
+    torch.testing.assert_close(later[back], targets[back], rtol=0, atol=0)
+    torch.testing.assert_close(dropout(3), first, rtol=0, atol=0)       # the epoch's draw, again
+    drifted = DriftedInputs(codec, steps, targets, 0.05, 0.1, seed=1)    # on top of the input noise
+    both = NounDropout(codec, targets, 0.5, seed=1, base=drifted)(3)
+    motor = drifted.units
+    assert not torch.allclose(both[..., motor], targets[..., motor])
+    torch.testing.assert_close(both[..., :motor.start], first[..., :motor.start], rtol=0, atol=0)
+    joint = Codec.fit(steps, SMALL, log=None)
+    with pytest.raises(ValueError, match='factorised language code'):
+        NounDropout(joint, step_major(torch.from_numpy(joint.encode(steps).astype(np.float32))), 0.5)
+    with pytest.raises(ValueError, match=r'in \(0, 1\]'):
+        NounDropout(codec, targets, 1.5)
+
+    run = prepare(tmp_path, steps, NETWORK, dict(TRAINING, noun_dropout=0.3, input_noise=0.05),
+                  codec_config=factorised, log=None)
+    history = fit(run, tmp_path, progress=False, log=None)
+    assert len(history) == 2 and all(np.isfinite(h['loss']) for h in history)
+
+
 def test_the_language_code_comes_from_the_yaml_and_a_run_folder_of_another_code_is_refused(tmp_path):
     from mtrnn_lang.learning.recipe import split_overrides
     network, training, coding = split_overrides({'n_fast': 6, 'epochs': 2, 'language_code': 'factorised'})

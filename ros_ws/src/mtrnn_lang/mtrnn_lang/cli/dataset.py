@@ -1,6 +1,7 @@
 """Inspect a recorded dataset: `mtrnn-lang dataset info DIR`, `mtrnn-lang dataset sensitivity DIR`.
 
-info prints the counts, the effect rate per verb (and per noun), and saves a plot
+info prints the counts, the effect rate per verb (and per noun), how much the motion
+varies across the nouns of a verb and across the verbs of a noun, and saves a plot
 of a few demonstrations (DIR/dataset.png, or --plot FILE). sensitivity replays
 the demonstrations in physics as a network would act them, with a smooth error
 of each RMS --sigmas added to the joint targets (normalised units, the unit of
@@ -11,6 +12,8 @@ from __future__ import annotations
 
 from collections import defaultdict
 from pathlib import Path
+
+import numpy as np
 
 
 def add_arguments(parser):
@@ -46,6 +49,12 @@ def run(args) -> int:
             print(f'  {k:12s} {sum(rate[k]):3d}/{len(rate[k]):3d}  {100 * sum(rate[k]) / len(rate[k]):5.1f}%')
     total = sum(ds.achieved)
     print(f'all: {total}/{len(ds)} = {100 * total / max(len(ds), 1):.1f}% achieved their verb\'s effect')
+    across_nouns, across_verbs = ds.motion_spread('noun', 'verb'), ds.motion_spread('verb', 'noun')
+    if across_nouns and across_verbs:
+        print('motion spread (RMS of the torso and arm motion about the mean at one location, normalised units):')
+        print('  across the nouns of each verb: ' + ', '.join(f'{v} {x:.3f}' for v, x in across_nouns.items()))
+        print(f'  across the verbs of each noun: {min(across_verbs.values()):.3f}-{max(across_verbs.values()):.3f}'
+              f' (mean {np.mean(list(across_verbs.values())):.3f})')
     if len(ds):
         path = args.plot or args.folder / 'dataset.png'
         plot(ds, path)

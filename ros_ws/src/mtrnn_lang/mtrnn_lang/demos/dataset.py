@@ -62,6 +62,25 @@ class Dataset:
         test = [(v, n) in held_out for v, n in zip(self.verbs, self.nouns)]
         return self.where([not t for t in test]), self.where(test)
 
+    def motion_spread(self, across: str, by: str) -> dict[str, float]:
+        """How much the torso and arm motion varies ``across`` the words of one kind ('noun' or 'verb') for
+        each word of the other (``by``) at one location: per word of ``by``, the RMS (normalised joint units)
+        of the demonstrations about their mean over each (word, location) group of two or more, averaged
+        over the locations. Noun dropout (learning/noun_dropout.py) rests on the spread across nouns."""
+        from som_codec.layout import MODALITIES
+        if {across, by} != {'noun', 'verb'}:
+            raise ValueError(f"motion_spread is across one of 'noun' and 'verb', by the other; not {across}, {by}")
+        motion, words = self.steps[..., MODALITIES['motor']].astype(np.float64), getattr(self, by + 's')
+        table = self.dictionary.verbs if by == 'verb' else self.dictionary.nouns
+        spread = {}
+        for word in sorted(set(words), key=table.get):
+            groups = [motion[[i for i, (w, loc) in enumerate(zip(words, self.locations)) if w == word and loc == at]]
+                      for at in sorted(set(self.locations))]
+            rms = [np.sqrt(((g - g.mean(0)) ** 2).mean()) for g in groups if len(g) > 1]
+            if rms:
+                spread[word] = float(np.mean(rms))
+        return spread
+
     def raw(self) -> np.ndarray:
         """The steps in radians (joints) and dictionary values (verb, noun)."""
         from som_codec.layout import denormalise

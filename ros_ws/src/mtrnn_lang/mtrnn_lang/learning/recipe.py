@@ -185,13 +185,17 @@ def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = 
         def validate(model):
             return rms_table(model, prepared.codec, validation)['all']
     inputs = None
-    if prepared.train.input_noise:
+    cfg = prepared.train
+    if cfg.input_noise or cfg.noun_dropout:
         from .drift import DriftedInputs
+        from .noun_dropout import NounDropout
         rates = prepared.model.feedback_rates(prepared.network.feedback_rate)
 
         def inputs(stored):
-            return DriftedInputs(prepared.codec, prepared.steps, stored, prepared.train.input_noise, rates,
-                                 prepared.train.seed)
+            drifted = DriftedInputs(prepared.codec, prepared.steps, stored, cfg.input_noise, rates,
+                                    cfg.seed) if cfg.input_noise else None
+            return NounDropout(prepared.codec, stored, cfg.noun_dropout, cfg.seed, drifted) \
+                if cfg.noun_dropout else drifted
     return train(prepared.model, prepared.targets, Path(out), prepared.train, prepared.codec.arrays(),
                  meta={**(meta or {}), 'split': prepared.split}, resume=resume, progress=progress,
                  log=log or (lambda _message: None), validate=validate, inputs=inputs)

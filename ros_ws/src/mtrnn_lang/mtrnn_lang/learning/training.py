@@ -57,6 +57,8 @@ class TrainConfig:
     patience: int = 8             # stop after this many checks without a lower validation RMS (0 = never)
     input_noise: float = 0.0      # RMS (normalised joint units) of a drift added to the fed-back torso and arm
     #                               joints at every step, drawn anew each epoch (drift.py; 0 = off)
+    noun_dropout: float = 0.0     # share of the training sequences whose noun is withheld from the input,
+    #                               drawn anew each epoch (noun_dropout.py; factorised language code; 0 = off)
     precision: str = 'auto'       # the pass's arithmetic: auto, fp32, bf16 (CPU) or tf32 (CUDA); see precision.py
     device: str = 'auto'          # cpu, cuda, or auto (cuda where PyTorch sees a GPU)
     seed: int = 0
@@ -270,7 +272,7 @@ def train_epoch(model: MTRNN, optimizer, targets: torch.Tensor, cfg: TrainConfig
     """One pass over the sequences; returns the mean loss. ``entropy``: target_entropy(targets), cached;
     ``inputs``: the network's input in place of the targets (stored as they are; input noise)."""
     if inputs is not None and not isinstance(model, MTRNN):
-        raise ValueError(f'input_noise trains the MTRNN only, not a {type(model).__name__}')
+        raise ValueError(f'input_noise and noun_dropout train the MTRNN only, not a {type(model).__name__}')
     n = targets.shape[0]
     batch = cfg.batch or n
     entropy = target_entropy(targets[:, 1:]) if entropy is None else entropy
