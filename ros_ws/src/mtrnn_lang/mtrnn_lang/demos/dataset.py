@@ -70,12 +70,12 @@ class Dataset:
         from som_codec.layout import MODALITIES
         if {across, by} != {'noun', 'verb'}:
             raise ValueError(f"motion_spread is across one of 'noun' and 'verb', by the other; not {across}, {by}")
-        motion, words = self.steps[..., MODALITIES['motor']].astype(np.float64), getattr(self, by + 's')
+        motion = self.steps[..., MODALITIES['motor']].astype(np.float64)
+        words, locations = np.asarray(getattr(self, by + 's')), np.asarray(self.locations)
         table = self.dictionary.verbs if by == 'verb' else self.dictionary.nouns
         spread = {}
         for word in sorted(set(words), key=table.get):
-            groups = [motion[[i for i, (w, loc) in enumerate(zip(words, self.locations)) if w == word and loc == at]]
-                      for at in sorted(set(self.locations))]
+            groups = [motion[(words == word) & (locations == at)] for at in np.unique(locations)]
             rms = [np.sqrt(((g - g.mean(0)) ** 2).mean()) for g in groups if len(g) > 1]
             if rms:
                 spread[word] = float(np.mean(rms))
