@@ -7,7 +7,7 @@ STAMP := $(VENV)/.setup-stamp
 PACKAGES := ros_ws/src/icub_sim_bridge ros_ws/src/som_codec ros_ws/src/mtrnn_lang
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup audio-tools speech-model test lint demo bench record train levers docs other-sets paper colcon clean
+.PHONY: setup audio-tools speech-model listener test lint demo bench record train levers docs other-sets paper colcon clean
 
 setup: $(STAMP) audio-tools speech-model
 
@@ -16,6 +16,11 @@ setup: $(STAMP) audio-tools speech-model
 speech-model: $(STAMP) audio-tools
 	@if command -v espeak-ng >/dev/null; then $(BIN)/mtrnn-lang adapt-speech >/dev/null; \
 	  else echo 'warning: no espeak-ng, so no adapted speech model (--acoustic bundled still works)'; fi
+
+# The speech recogniser's listener network (which verb and noun were said), trained on commands spoken by
+# espeak-ng (about 40 minutes on one core). The project ships it (mtrnn_lang/data/listener.pt); this rebuilds it.
+listener: $(STAMP) audio-tools
+	$(BIN)/mtrnn-lang train-listener --threads 1
 
 # espeak-ng (test and benchmark voices) and sox (microphone capture) are Debian packages:
 # installed when missing and apt is usable (root); otherwise the speech tests say why they skip.

@@ -107,14 +107,16 @@ def test_recognises_spoken_commands(recognizer, text, voice, speed):
 @needs_espeak
 def test_grasp_and_lift_too_alike_to_tell_are_refused_rather_than_misheard(recognizer):
     """To pocketsphinx's own model, espeak-ng's en-us 'grasp' at 175 words/min sounds nearly as much like 'lift':
-    the command is refused, naming both, instead of performed as either, and a lower min_posterior accepts it.
-    The model adapted to the commands (the default) tells them apart."""
+    with the grammar's rivals deciding, the command is refused, naming both, instead of performed as either, and
+    a lower min_posterior accepts it. The default (the model adapted to the commands, and the listener network)
+    tells them apart."""
     audio = speech.to_model_audio(*speak('grasp the spiky', 'en-us', 175))
-    bundled = speech.Recognizer(recognizer.dictionary, acoustic='bundled')
+    bundled = speech.Recognizer(recognizer.dictionary, acoustic='bundled', listener='grammar')
     result = bundled.recognise(audio)
     assert not result.accepted and "'grasp' or 'lift'" in result.reason and 'say it again' in result.reason
     assert result.noun_posterior >= bundled.min_posterior > result.verb_posterior > 0.5
-    lenient = speech.Recognizer(recognizer.dictionary, min_posterior=0.5, acoustic='bundled').recognise(audio)
+    lenient = speech.Recognizer(recognizer.dictionary, min_posterior=0.5, acoustic='bundled',
+                                listener='grammar').recognise(audio)
     assert lenient.accepted and lenient.text == 'grasp the spiky', lenient.reason
     adapted = recognizer.recognise(audio)
     assert recognizer.acoustic == 'adapted' and adapted.accepted and adapted.text == 'grasp the spiky', adapted.reason
@@ -125,8 +127,8 @@ def test_a_command_that_could_be_another_is_not_accepted_but_says_what_it_could_
     """The verb and the noun must each beat their closest rival: with 'pear' and 'pair' both nouns (one
     sound), 'push the pear' is refused naming both, while the verb, with no rival near, is sure."""
     ok = recognizer.recognise(speech.to_model_audio(*speak('push the cup')))
-    assert ok.accepted and min(ok.verb_posterior, ok.noun_posterior) >= speech.MIN_POSTERIOR, ok.reason
-    assert ok.rivals[0] in dictionary.load('9x9').verbs and ok.rivals[0] != 'push'
+    assert ok.accepted and min(ok.verb_posterior, ok.noun_posterior) >= recognizer.min_posterior, ok.reason
+    assert ok.rivals[0] in [*dictionary.load('9x9').verbs, speech.OTHER] and ok.rivals[0] != 'push'
     mine = tmp_path / 'dictionary.yaml'
     mine.write_text(dictionary.DEFAULT_FILE.read_text().replace('spiky: 0.8', 'spiky: 0.8\n      pear: 0.85\n'
                                                                                '      pair: 0.9'))

@@ -46,6 +46,7 @@ setup(
             'docs = mtrnn_lang.cli.docs',
             'levers = mtrnn_lang.cli.levers',
             'adapt-speech = mtrnn_lang.cli.adapt_speech',
+            'train-listener = mtrnn_lang.cli.train_listener',
         ],
         # Graph nodes that `mtrnn-lang bringup` can start: name = module with main().
         'mtrnn_lang.nodes': [

@@ -26,6 +26,22 @@ NEAR_COMMANDS = (
     'move the tractor', 'bring the bus', 'fold the cubes', 'smell the spiky', 'push the box', 'lift the cap',
     'touch the bowl', 'pull the cart')
 
+# Sentences that are no command, for choosing settings (`mtrnn-lang listen --voices GROUP`); none is the bench's.
+TUNING_NON_COMMANDS = (
+    'please sit down', 'look over there', 'is it raining outside', 'give me five', 'where are my keys',
+    'turn left at the corner', 'how old are you', 'play some music', 'show me the way', 'I like the blue car',
+    'the ball is red', 'put it down', 'go to sleep', 'count to ten', 'wake up robot', 'let us go home',
+    'nice to meet you', 'see you later', 'what is that', 'pass the salt')
+
+
+def tuning_non_commands(group: str, seed: int = 0):
+    """Each of TUNING_NON_COMMANDS once per noise level in a voice and rate of ``group``: dicts of text, voice,
+    rate, snr."""
+    rng = np.random.default_rng([seed, 2, list(VOICE_GROUPS).index(group)])
+    for snr in NOISE_SNR_DB:
+        for text in TUNING_NON_COMMANDS:
+            yield dict(text=text, voice=draw_voice(group, rng), rate=int(RATES[rng.integers(len(RATES))]), snr=snr)
+
 
 def near_commands(seed: int = 0, group: str = 'unseen'):
     """Each of NEAR_COMMANDS once per noise level in a voice and rate of ``group`` (the bench's: 'unseen'):
@@ -56,7 +72,9 @@ def heard_commands(recognizer, parser, commands, progress: bool = False) -> list
         audio = in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=i)
         result = recognizer.recognise(audio)
         results.append({**c, 'outcome': outcome(parser, result, c['verb'], c['noun']), 'heard': result.reason,
-                        'best_right': judged(parser, result.heard, c['verb'], c['noun']) == 'exact'})
+                        'best_right': judged(parser, result.heard, c['verb'], c['noun']) == 'exact',
+                        'best': result.heard, 'confidence': result.confidence,
+                        'posteriors': [result.verb_posterior, result.noun_posterior]})
     return results
 
 
@@ -93,7 +111,8 @@ def counted(level: str, c: dict) -> str:
 
 
 def near_heard(recognizer, commands) -> list[str]:
-    """The near commands (``near_commands``) that ``recognizer`` accepted, each as "'TEXT' (VOICE, NOISE) -> HEARD"."""
+    """The near commands (``near_commands``), or other utterances that are no command, that ``recognizer``
+    accepted, each as "'TEXT' (VOICE, NOISE) -> HEARD"."""
     from ..language.speech import to_model_audio
     out = []
     for i, c in enumerate(commands):
@@ -165,12 +184,13 @@ def speech_figures() -> list[Figure]:
     print(f'speech, unseen voices ({", ".join(accents)} with variants {", ".join(variants)}; rates '
           f'{RATES[0]}-{RATES[-1]}; {", ".join(PHRASINGS)}):')
     heard = {}
-    for model in (recognizer.acoustic, 'bundled'):      # the recogniser's model, and pocketsphinx's beside it
-        r = recognizer if model == recognizer.acoustic else Recognizer(d, acoustic=model)
-        heard[model] = tally(heard_commands(r, parser, spoken_commands('unseen')))
-        for level, c in heard[model].items():
-            print(f'  {model} model, {counted(level, c)}')
-    unseen, bundled = heard[recognizer.acoustic], heard['bundled']['all']
+    # The recogniser, and beside it the same acoustic model with the grammar's rivals deciding the command.
+    for listener in (recognizer.listener_name, 'grammar'):
+        r = recognizer if listener == recognizer.listener_name else Recognizer(d, listener=listener)
+        heard[listener] = tally(heard_commands(r, parser, spoken_commands('unseen')))
+        for level, c in heard[listener].items():
+            print(f'  listener {listener}, {counted(level, c)}')
+    unseen, grammar = heard[recognizer.listener_name], heard['grammar']['all']
     for m in misses:
         print(f'  missed {m}')
     for f in false:
@@ -190,10 +210,11 @@ def speech_figures() -> list[Figure]:
                    f'{every["best_right"]}/{where}: the best command the recogniser found has the spoken verb and '
                    f'noun, accepted or not (the acoustic model\'s ceiling for voices_exact; '
                    f'{every["best_right"] - every["exact"]} of them rejected)'),
-            Figure('speech.voices_exact_bundled', 100.0 * bundled['exact'] / bundled['total'], '%', '',
-                   f'{bundled["exact"]}/{bundled["total"]} of the same utterances with pocketsphinx\'s own model '
-                   f'(acoustic: bundled; {bundled["wrong"]} wrong, {bundled["rejected"]} rejected); the figures '
-                   f'above use acoustic: {recognizer.acoustic}'),
+            Figure('speech.voices_exact_grammar', 100.0 * grammar['exact'] / grammar['total'], '%', '',
+                   f'{grammar["exact"]}/{grammar["total"]} of the same utterances with the grammar\'s rivals deciding '
+                   f'the command (listener: grammar; {grammar["wrong"]} wrong, {grammar["rejected"]} rejected, '
+                   f'best command right {grammar["best_right"]}); the figures above use listener: '
+                   f'{recognizer.listener_name}, acoustic: {recognizer.acoustic}'),
             Figure('speech.command_accuracy', 100.0 * right / total, '%', '>= 95',
                    f'{right}/{total}: the {len(d.verbs)}x{len(d.nouns)} "VERB the NOUN" commands, {voices}; '
                    f'exact = the parser gets the spoken verb and noun'),

@@ -26,18 +26,25 @@ from pathlib import Path
 
 def add_arguments(parser):
     from ..language import speech
-    from ..language.speech import DEFAULT_THRESHOLD, MIN_POSTERIOR
+    from ..language.speech import DEFAULT_THRESHOLD, MIN_POSTERIOR, NET_MIN_POSTERIOR, NET_THRESHOLD
     parser.add_argument('file', nargs='?', type=Path, metavar='FILE.wav',
                         help='PCM WAV, any rate and channel count (default: the microphone)')
     parser.add_argument('--threshold', type=float, default=None,
-                        help=f'confidence below which nothing is published (default: {DEFAULT_THRESHOLD})')
+                        help='confidence (the grammar\'s acoustic score against a free phone loop\'s) below '
+                             f'which nothing is published (default: {NET_THRESHOLD} with the listener network, '
+                             f'{DEFAULT_THRESHOLD} with the grammar\'s rivals)')
     parser.add_argument('--min-posterior', type=float, default=None,
                         help='how sure the verb and the noun must each be against their closest rival, 0-1 '
-                             f'(default: {MIN_POSTERIOR}); lower accepts more and mishears more')
+                             f'(default: {NET_MIN_POSTERIOR} with the listener network, {MIN_POSTERIOR} with the '
+                             f'grammar\'s rivals); lower accepts more and mishears more')
     parser.add_argument('--acoustic', default=None, metavar='MODEL',
                         help="acoustic model: adapted (the default: pocketsphinx's US English model adapted to "
                              "the commands), bundled (pocketsphinx's own), or a folder from `mtrnn-lang "
                              "adapt-speech` (your voice)")
+    parser.add_argument('--listener', default=None, metavar='NET',
+                        help="which command was said: net (the default: the listener network the project ships, "
+                             "verb and noun posteriors), grammar (the grammar's rival searches), or a network "
+                             "file from `mtrnn-lang train-listener`")
     parser.add_argument('--dictionary', default='9x9', help='dictionary name (default: %(default)s)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
     parser.add_argument('--wait', type=float, default=3.0,
@@ -64,11 +71,10 @@ def run(args) -> int:
 
     try:
         recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
-                                       speech.DEFAULT_THRESHOLD if args.threshold is None else args.threshold,
-                                       speech.MIN_POSTERIOR if args.min_posterior is None else args.min_posterior,
-                                       args.acoustic or speech.DEFAULT_ACOUSTIC,
-                                       variants=args.accent_variants)
-    except acoustic.AdaptationError as exc:
+                                       args.threshold, args.min_posterior, args.acoustic or speech.DEFAULT_ACOUSTIC,
+                                       variants=args.accent_variants,
+                                       listener=args.listener or speech.DEFAULT_LISTENER)
+    except (acoustic.AdaptationError, FileNotFoundError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     if args.voices:
@@ -96,7 +102,7 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
     import json
     import shutil
 
-    from ..bench.speech import counted, heard_commands, near_commands, near_heard, tally
+    from ..bench.speech import counted, heard_commands, near_commands, near_heard, tally, tuning_non_commands
     from ..language.command_parser import CommandParser
     from ..language.voices import VOICE_GROUPS, spoken_commands
     if shutil.which('espeak-ng') is None:
@@ -105,7 +111,7 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
         return 2
     accents, variants = VOICE_GROUPS[group]
     print(f'{group} voices: {", ".join(accents)} with variants {", ".join(v or "(own)" for v in variants)}; '
-          f'acoustic model {recognizer.acoustic}', flush=True)
+          f'acoustic model {recognizer.acoustic}; listener {recognizer.listener_name}', flush=True)
     results = heard_commands(recognizer, CommandParser(recognizer.dictionary), spoken_commands(group),
                              progress=True)
     counts = tally(results)
@@ -117,10 +123,16 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
                   f'{r["heard"]}')
     near = near_heard(recognizer, near_commands(group=group))
     print(f'  near commands accepted: {len(near)}' + ''.join(f'\n    {n}' for n in near))
+    said = list(tuning_non_commands(group))
+    non = near_heard(recognizer, said)
+    print(f'  sentences that are no command accepted: {len(non)} of {len(said)}'
+          + ''.join(f'\n    {n}' for n in non))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({'group': group, 'acoustic': str(recognizer.acoustic), 'counts': counts,
-                                   'near_accepted': near, 'utterances': results}, indent=1) + '\n')
+        out.write_text(json.dumps({'group': group, 'acoustic': str(recognizer.acoustic),
+                                   'listener': recognizer.listener_name, 'counts': counts,
+                                   'near_accepted': near, 'non_commands_accepted': non, 'utterances': results},
+                                  indent=1) + '\n')
     return 0
 
 

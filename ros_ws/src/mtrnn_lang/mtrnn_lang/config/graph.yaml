@@ -30,7 +30,7 @@ mtrnn_controller:
     dictionary: 9x9
 # Spoken commands (offline pocketsphinx, grammar from the dictionary) -> /command; uncomment to hear them:
 # speech:
-#   ros__parameters: {wav_file: '', microphone: true, confidence_threshold: 0.5, min_posterior: 0.95, acoustic_model: adapted, dictionary: 9x9, dictionary_file: ''}
+#   ros__parameters: {wav_file: '', microphone: true, confidence_threshold: -1.0, min_posterior: -1.0, acoustic_model: adapted, listener: net, dictionary: 9x9, dictionary_file: ''}
 # The SOM codec as nodes, for a network of your own that publishes /mtrnn/output:
 # som_encoder:
 #   ros__parameters: {codec_file: runs/set1/codec.npz}      # /joint_states + /semantic_command -> /som/code

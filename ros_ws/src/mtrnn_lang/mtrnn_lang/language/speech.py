@@ -1,4 +1,4 @@
-"""Offline speech recognition of verb-noun commands (pocketsphinx, bundled US English model).
+"""Offline speech recognition of verb-noun commands (pocketsphinx, and a small PyTorch listener network).
 
 Plain logic, no ROS: the speech node and `mtrnn-lang listen` are thin adapters.
 
@@ -15,13 +15,16 @@ command only when it passes four checks, each with its own reason:
 3. confidence: the grammar path's acoustic score per speech frame, compared
    with the free phone loop's over the same audio (a likelihood ratio, the
    classic garbage-model test), mapped to [0, 1] and held to a threshold;
-4. which command: the verb and the noun each clearly beat every other. The best
-   command of the grammar is held against the best of the grammar without its
-   verb (and the verb's synonyms) and the best without its noun; the score
-   margins give the verb's and the noun's posterior against their closest
-   rival, and a command is accepted only when both reach ``MIN_POSTERIOR``
-   ("heard 'lift' or 'reach'; say it again" otherwise). A rival that outscores
-   the grammar's own choice (its beam lost the better path) takes its place.
+4. which command: the verb and the noun each clearly beat every other, and
+   both reach ``MIN_POSTERIOR`` ("heard 'lift' or 'reach'; say it again"
+   otherwise). By default (``listener='net'``) the posteriors are the listener
+   network's (``command_net``), which also knows words the dictionary lacks and
+   refuses them. With ``listener='grammar'`` (and for a dictionary with words
+   the shipped network lacks) the best command of the grammar is held against
+   the best of the grammar without its verb (and the verb's synonyms) and the
+   best without its noun, and the score margins give the posteriors; a rival
+   that outscores the grammar's own choice (its beam lost the better path)
+   takes its place.
 """
 from __future__ import annotations
 
@@ -75,7 +78,20 @@ DEFAULT_ACOUSTIC = 'adapted'
 # and the best command right for 233 with them, against 211, 2 and 235 without: car's K AA is nearer cup's
 # K AH P, and cup and car were confused more often.
 ACCENT_VARIANTS = False
+# The listener network's own settings, chosen on the validation voices (`mtrnn-lang listen --voices validation
+# --threshold 0 --min-posterior 0 --json`, the utterances' confidences and posteriors; and the same voices saying the
+# near commands and 20 sentences that are no command, apart from the bench's). With the network deciding, the
+# confidence test refuses right commands (at 0.5, 17 of the 243 there, and no wrong one), and the 60 sentences
+# were refused as 'other' at any setting. At confidence 0.05 and posterior 0.9: 237 exact, 0 wrong, 6 of the 60
+# near commands accepted ("lift the cap" as "lift the cup"); at 0.8, 241, 0 and 8; at 0.95, 231, 0 and 5.
+NET_THRESHOLD = 0.05
+NET_MIN_POSTERIOR = 0.9
+# Which command (check 4): 'net', the verb and noun posteriors of the listener network (``command_net``,
+# the one the project ships; for a dictionary with words it lacks, the grammar's), 'grammar', the rival searches
+# of the grammar, or the path of a network from `mtrnn-lang train-listener`.
+DEFAULT_LISTENER = 'net'
 ALTERNATIVE = re.compile(r'\(\d+\)')   # CMUdict's mark of a word's second, third ... pronunciation
+OTHER = 'other'    # the listener network's class of a word the dictionary lacks (``command_net``)
 # Fillers the grammar lets a speaker say (when the dictionary has them), before the verb and noun / around it.
 SPOKEN_FILLERS = {'article': ('the',), 'polite': ('please',)}
 # The phone set of the bundled model (CMUdict's 39 phones); the phone loop uses one pseudo-word per phone.
@@ -319,16 +335,14 @@ def missing_words(d: Dictionary) -> list[str]:
 class Recognizer:
     """Recognises one utterance at a time against the dictionary's grammar."""
 
-    def __init__(self, dictionary: Dictionary, threshold: float = DEFAULT_THRESHOLD,
-                 min_posterior: float = MIN_POSTERIOR, acoustic: str | Path = DEFAULT_ACOUSTIC,
-                 variants: bool = ACCENT_VARIANTS):
+    def __init__(self, dictionary: Dictionary, threshold: float | None = None,
+                 min_posterior: float | None = None, acoustic: str | Path = DEFAULT_ACOUSTIC,
+                 variants: bool = ACCENT_VARIANTS, listener: str | Path = DEFAULT_LISTENER):
         import pocketsphinx
 
         from .acoustic import model_dir
 
         self.dictionary = dictionary
-        self.threshold = threshold
-        self.min_posterior = min_posterior   # the verb's and the noun's, against their closest rivals
         missing = missing_words(dictionary)
         if missing:
             raise ValueError(f'no pronunciation for {missing}: CMUdict lacks them and they do not split into '
@@ -367,6 +381,13 @@ class Recognizer:
         # Cepstral mean at the start of every utterance: otherwise the decoder carries it over from the
         # last one and a result depends on what was heard before.
         self._cmn = os.environ.get('MTRNN_CMN') or self.decoder.get_cmn()
+        self.listener = None if str(listener) == 'grammar' else _listener(dictionary, listener)
+        # What decides which command was said, in words: 'net', a network file, or 'grammar'.
+        self.listener_name = 'grammar' if self.listener is None else str(listener)
+        # None: the listener's own (``defaults``).
+        default_threshold, default_posterior = defaults(self.listener_name)
+        self.threshold = default_threshold if threshold is None else threshold
+        self.min_posterior = default_posterior if min_posterior is None else min_posterior   # verb's and noun's
 
     def recognise_file(self, path: str | Path) -> Recognition:
         return self.recognise(load_wav(path))
@@ -381,7 +402,7 @@ class Recognizer:
         if swing < MIN_SWING_DB:
             return Recognition(None, 0.0, f'not speech: a steady sound (level varies by {swing:.1f} dB; '
                                           f'speech rises and falls with its syllables)')
-        x = normalise(x)
+        heard_audio, x = x, normalise(x)
         _, phone_score, phone_segs = self._decode('phones', x)
         speech = np.zeros(len(x) // FRAME + 2, bool)
         for word, start, end in phone_segs:
@@ -408,9 +429,17 @@ class Recognizer:
         if confidence < self.threshold:
             return Recognition(None, confidence, f'low confidence {confidence:.2f} < {self.threshold:.2f} '
                                                  f'for {text!r}', **facts)
-        text, (verb, noun), (p_verb, p_noun), rivals = self._which_command(x, text, score)
+        if self.listener is not None:
+            text, (verb, noun), (p_verb, p_noun), rivals = self._which_command_net(heard_audio)
+            if text is None:
+                facts.update(verb_posterior=p_verb, noun_posterior=p_noun)
+                return Recognition(None, confidence, f'not a command: heard {facts["heard"]!r}, but the '
+                                                     f'{" and the ".join(rivals)} not in the dictionary', **facts)
+        else:
+            text, (verb, noun), (p_verb, p_noun), rivals = self._which_command(x, text, score)
         facts.update(heard=text, verb_posterior=p_verb, noun_posterior=p_noun, rivals=rivals)
-        unsure = [f'{word!r} or {rival!r}' for word, rival, p in ((verb, rivals[0], p_verb), (noun, rivals[1], p_noun))
+        unsure = [f'{word!r} or ' + ('a word the dictionary lacks' if rival == OTHER else repr(rival))
+                  for word, rival, p in ((verb, rivals[0], p_verb), (noun, rivals[1], p_noun))
                   if p < self.min_posterior]
         if unsure:
             return Recognition(None, confidence, f'heard {" and ".join(unsure)} (posterior {min(p_verb, p_noun):.2f} '
@@ -447,6 +476,22 @@ class Recognizer:
             rivals.append(words[rival][part] if rival else '')
         return best, words[best], (posteriors[0], posteriors[1]), (rivals[0], rivals[1])
 
+    def _which_command_net(self, x: np.ndarray):
+        """``_which_command``'s answer from the listener network: the command of its most likely verb and
+        noun, their posteriors and their runners-up; the text None (and in place of the rivals, which parts)
+        where the most likely verb or noun is a word the dictionary lacks."""
+        best, posteriors, rivals = [], [], []
+        for p in self.listener.posteriors(x, self.dictionary):
+            ranked = sorted(p, key=p.get, reverse=True)
+            best.append(ranked[0])
+            posteriors.append(p[ranked[0]])
+            rivals.append(ranked[1])
+        lacking = tuple(part for part, word in zip(('verb', 'noun'), best) if word == OTHER)
+        if lacking:
+            return None, tuple(best), tuple(posteriors), lacking
+        article = next((w for w in SPOKEN_FILLERS['article'] if w in self.dictionary.fillers), '')
+        return ' '.join(w for w in (best[0], article, best[1]) if w), tuple(best), tuple(posteriors), tuple(rivals)
+
     def _decode(self, search: str, x: np.ndarray) -> tuple[str, float, list[tuple[str, int, int]]]:
         d = self.decoder
         d.activate_search(search)
@@ -463,6 +508,27 @@ class Recognizer:
         # A word said in one of its variants ("car(2)") stands for the word.
         return (ALTERNATIVE.sub('', hyp.hypstr), float(score),
                 [(ALTERNATIVE.sub('', s.word), s.start_frame, s.end_frame) for s in d.seg()])
+
+
+def defaults(listener: str | Path) -> tuple[float, float]:
+    """The confidence threshold and the least posterior of the verb and of the noun for ``listener`` ('grammar',
+    'net' or a network file)."""
+    return (DEFAULT_THRESHOLD, MIN_POSTERIOR) if str(listener) == 'grammar' else (NET_THRESHOLD, NET_MIN_POSTERIOR)
+
+
+def _listener(d: Dictionary, setting: str | Path):
+    """The listener network of ``setting`` ('net': the shipped one, or a file) for dictionary ``d``; None
+    (the grammar's rivals decide) where the shipped one lacks some of ``d``'s words."""
+    from .command_net import SHIPPED, Listener
+    listener = Listener(SHIPPED if str(setting) == 'net' else setting)
+    if listener.fits(d):
+        return listener
+    if str(setting) == 'net':      # a dictionary of your own: its words are heard without further work
+        return None
+    raise ValueError(f'the listener network {listener.path} knows the verbs {listener.config.verbs[:-1]} and the '
+                     f'nouns {listener.config.nouns[:-1]}, not all of dictionary {d.name!r}\'s: train one for it '
+                     f'(`mtrnn-lang train-listener --dictionary-file ... --out FILE`) or use the grammar\'s '
+                     f'rivals (listener: grammar)')
 
 
 def _logistic(z: float) -> float:

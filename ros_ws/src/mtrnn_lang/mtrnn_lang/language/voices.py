@@ -24,6 +24,15 @@ VOICE_GROUPS = {
                    ('', 'm1', 'm3', 'f1', 'f3', 'klatt', 'm8', 'klatt5', 'klatt6', 'paul', 'robert', 'steph',
                     'edward', 'david', 'belinda', 'quincy')),
 }
+# Every voice variant of espeak-ng 1.51 but its whispers (the listener network learns from those of no group
+# above but 'tuning' and 'adaptation': ``command_net.training_voices``).
+VARIANTS = ('Alex Alicia Andrea Andy Annie AnxiousAndy Demonic Denis Diogo Gene Gene2 Henrique Hugo Jacky Lee '
+            'Marco Mario Michael Mike Nguyen RicishayMax RicishayMax2 RicishayMax3 Storm Tweaky '
+            'UniRobot adam anika anikaRobot announcer antonio aunty belinda benjamin boris caleb croak david ed '
+            'edward edward2 f1 f2 f3 f4 f5 fast grandma grandpa gustave iven iven2 iven3 iven4 john kaukovalta '
+            'klatt klatt2 klatt3 klatt4 klatt5 klatt6 linda m1 m2 m3 m4 m5 m6 m7 m8 marcelo max michel miguel '
+            'norbert pablo paul pedro quincy rob robert robosoft robosoft2 robosoft3 robosoft4 robosoft5 '
+            'robosoft6 robosoft7 robosoft8 sandro shelby steph steph2 steph3 travis victor zac').split()
 RATES = (130, 145, 160, 175, 190, 205, 220)   # words per minute
 NOISE_SNR_DB = (None, 20, 10)                 # clean, and pink noise at these signal-to-noise ratios
 PHRASINGS = ('{verb} the {noun}', 'please {verb} the {noun}', '{verb} {noun}')
@@ -60,11 +69,12 @@ def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: fl
     return np.clip(np.round(x), -32768, 32767).astype(np.int16)
 
 
-def speak(text: str, voice: str = 'en-us', speed: int = 160) -> tuple[np.ndarray, int]:
-    """espeak-ng's rendering of ``text``: (int16 samples, rate)."""
+def speak(text: str, voice: str = 'en-us', speed: int = 160, pitch: int = 50) -> tuple[np.ndarray, int]:
+    """espeak-ng's rendering of ``text`` at ``speed`` words per minute and ``pitch`` (0-99, espeak-ng's
+    default 50): (int16 samples, rate)."""
     if shutil.which('espeak-ng') is None:
         raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
-    wav = subprocess.run(['espeak-ng', '-v', voice, '-s', str(speed), '--stdout', text],
+    wav = subprocess.run(['espeak-ng', '-v', voice, '-s', str(speed), '-p', str(pitch), '--stdout', text],
                          check=True, capture_output=True).stdout
     # --stdout writes a header with an open-ended length; the data follow the 44-byte header.
     rate = int.from_bytes(wav[24:28], 'little')

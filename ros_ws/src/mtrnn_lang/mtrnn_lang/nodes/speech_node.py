@@ -43,18 +43,23 @@ class SpeechNode(Node):
         super().__init__('speech')
         name = declare(self, 'dictionary', '9x9', 'dictionary whose commands are recognised', read_only=True)
         path = declare(self, 'dictionary_file', '', "'' = the bundled dictionary; or your own YAML", read_only=True)
-        threshold = float(declare(self, 'confidence_threshold', speech.DEFAULT_THRESHOLD,
-                                  'publish only recognitions at least this confident', read_only=True,
-                                  low=0.0, high=1.0))
-        sure = float(declare(self, 'min_posterior', speech.MIN_POSTERIOR,
-                             'publish only commands whose verb and noun each beat their closest rival this surely',
-                             read_only=True, low=0.0, high=1.0))
+        own = ' (-1: the listener\'s own, net {} / grammar {})'
+        threshold = float(declare(self, 'confidence_threshold', -1.0, 'publish only recognitions at least this '
+                                  'confident' + own.format(speech.NET_THRESHOLD, speech.DEFAULT_THRESHOLD),
+                                  read_only=True, low=-1.0, high=1.0))
+        sure = float(declare(self, 'min_posterior', -1.0, 'publish only commands whose verb and noun each beat their '
+                             'closest rival this surely' + own.format(speech.NET_MIN_POSTERIOR, speech.MIN_POSTERIOR),
+                             read_only=True, low=-1.0, high=1.0))
         model = declare(self, 'acoustic_model', speech.DEFAULT_ACOUSTIC, "adapted (pocketsphinx's model adapted to "
                         "the commands), bundled, or a folder from `mtrnn-lang adapt-speech`", read_only=True)
         if model == 'adapted':
             self.get_logger().info('acoustic model: the adapted one (built once into the cache if missing, about '
                                    'a minute; `make setup` builds it)')
-        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), threshold, sure, model)
+        listener = declare(self, 'listener', speech.DEFAULT_LISTENER, "which command was said: net (the shipped "
+                           "listener network), grammar (the grammar's rival searches), or a network file from "
+                           "`mtrnn-lang train-listener`", read_only=True)
+        self.recognizer = speech.Recognizer(dictionary.load(name, path or None), None if threshold < 0 else threshold,
+                                            None if sure < 0 else sure, model, listener=listener)
         self.command_pub = self.create_publisher(String, Topic.COMMAND, 10)
         self.status_pub = self.create_publisher(DiagnosticStatus, Topic.COMMAND_STATUS, 10)
         self.create_subscription(String, '~/wav', guarded(self, lambda msg: self.recognise_file(msg.data),
@@ -62,8 +67,10 @@ class SpeechNode(Node):
         self._lock = threading.Lock()
         wav = declare(self, 'wav_file', '', 'a WAV file to recognise, now and whenever this is set')
         self.add_post_set_parameters_callback(self._on_parameters)
-        self.get_logger().info(f'listening for the {name} dictionary (confidence threshold {threshold:.2f}); '
-                               f'WAV paths on {self.resolve_topic_name("~/wav")} or parameter wav_file')
+        r = self.recognizer
+        self.get_logger().info(f'listening for the {name} dictionary (listener {r.listener_name}, confidence '
+                               f'threshold {r.threshold:.2f}, min posterior {r.min_posterior:.2f}); WAV paths on '
+                               f'{self.resolve_topic_name("~/wav")} or parameter wav_file')
         if wav:
             self.recognise_file(wav)
         self._capture = None

@@ -1,0 +1,52 @@
+"""Train the speech recogniser's listener network: the verb and noun of a spoken command, from espeak-ng voices.
+
+The network (``language/command_net.py``: log-mel features, a convolution, a
+bidirectional GRU and an attention-pooled head each for the verb and the noun,
+with an 'other' class) learns from --utterances commands spoken by espeak-ng in
+the tuning accents with every voice variant that neither the validation nor the
+bench's unseen voices use, at 120-234 words/min, pitches 20-79, clean and in pink
+noise at 30 to 5 dB SNR; a share of them has a word the dictionary lacks in place
+of the verb or the noun, or is no command at all. Without --out it writes the
+network the recogniser uses by default (mtrnn_lang/data/listener.pt, which the
+project ships); `mtrnn-lang listen --listener FILE` and the speech node's
+``listener`` parameter take another. About 12 minutes to speak and 30 to train on
+one core.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def add_arguments(parser):
+    from ..language.command_net import SHIPPED, ListenerConfig
+    c = ListenerConfig()
+    parser.add_argument('--out', type=Path, default=SHIPPED, help='the network file to write (default: %(default)s)')
+    parser.add_argument('--dictionary', default='9x9', help='dictionary name (default: %(default)s)')
+    parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
+    parser.add_argument('--utterances', type=int, default=c.utterances,
+                        help='spoken commands to learn from (default: %(default)s)')
+    parser.add_argument('--epochs', type=int, default=c.epochs, help='passes over them (default: %(default)s)')
+    parser.add_argument('--seed', type=int, default=c.seed, help='the draw of voices and words (default: %(default)s)')
+    parser.add_argument('--threads', type=int, default=None, help='PyTorch threads (default: PyTorch\'s)')
+
+
+def run(args) -> int:
+    import shutil
+
+    import torch
+
+    from ..language import command_net, dictionary
+    if shutil.which('espeak-ng') is None:
+        print('error: the training speaks its commands with espeak-ng: apt-get install espeak-ng (`make setup` '
+              'does it as root)', file=sys.stderr)
+        return 2
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    d = dictionary.load(args.dictionary, args.dictionary_file)
+    config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed)
+    result = command_net.train(d, args.out, config, progress=sys.stderr.isatty())
+    print(f'{args.out}: trained on {config.utterances} utterances for {config.epochs} epochs in '
+          f'{result["seconds"] / 60:.1f} min (loss {result["log"][-1]["loss"]:.3f}); '
+          f'mtrnn-lang listen --listener {args.out}')
+    return 0

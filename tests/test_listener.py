@@ -1,0 +1,122 @@
+"""The listener network (language/command_net.py): its features, its training data, a small training, the
+shipped network inside the recogniser, and what happens with a dictionary it does not know."""
+import shutil
+
+import numpy as np
+import pytest
+import torch
+
+from mtrnn_lang.bench.speech import NEAR_COMMANDS, NON_COMMANDS
+from mtrnn_lang.language import command_net, dictionary, speech
+from mtrnn_lang.language.voices import VOICE_GROUPS, speak
+
+needs_espeak = pytest.mark.skipif(shutil.which('espeak-ng') is None,
+                                  reason='espeak-ng not installed: `make setup` installs it as root')
+
+
+@needs_espeak
+def test_log_mel_frames_every_10_ms_and_ignores_the_level():
+    x = speech.to_model_audio(*speak('lift the ball'))
+    feats = command_net.log_mel(x)
+    assert feats.shape == (1 + (len(x) - command_net.WINDOW) // command_net.HOP, command_net.N_MELS)
+    assert np.abs(feats.mean(axis=0)).max() < 1e-4                  # each band's mean removed
+    quieter = command_net.log_mel((x.astype(np.float64) / 4).astype(np.int16))
+    loud = feats > np.percentile(feats, 50)                           # where the speech is, not the silence
+    assert np.abs(quieter - feats)[loud].mean() < 0.05
+    assert command_net.log_mel(np.zeros(100, np.int16)).shape == (1, command_net.N_MELS)
+
+
+def test_the_training_speaks_no_validation_or_unseen_voice_and_no_word_of_the_bench():
+    d = dictionary.load('9x9')
+    said = list(command_net.training_utterances(d, 2000, seed=3))
+    held = {v for group in ('validation', 'unseen') for v in VOICE_GROUPS[group][1]}
+    variants = {u['voice'].partition('+')[2] for u in said}
+    accents = {u['voice'].partition('+')[0] for u in said}
+    assert not variants & held and len(variants) > 50
+    assert accents == set(VOICE_GROUPS['tuning'][0])
+    assert {u['verb'] for u in said} == {*d.verbs, command_net.OTHER}
+    assert {u['noun'] for u in said} == {*d.nouns, command_net.OTHER}
+    other = sum(command_net.OTHER in (u['verb'], u['noun']) for u in said) / len(said)
+    assert 0.25 < other < 0.35
+    bench_words = {w for text in (*NEAR_COMMANDS, *NON_COMMANDS) for w in text.split()}
+    ours = {w for text in (*command_net.OTHER_VERBS, *command_net.OTHER_NOUNS) for w in text.split()}
+    known = {w for phrase in d.vocabulary() for w in phrase.split()}
+    assert not (ours & bench_words) - known, 'the training must not say the bench\'s own near or non-commands'
+    # The command's words stand for the dictionary word the class names (synonyms too).
+    parser_words = speech.spoken_phrases(d, 'verb')
+    assert all(u['verb'] == command_net.OTHER or any(p in u['text'] for p, w in parser_words.items()
+                                                     if w == u['verb']) for u in said)
+    assert said[:50] == list(command_net.training_utterances(d, 50, seed=3))      # the same draw every run
+
+
+@needs_espeak
+def test_a_small_listener_learns_and_comes_back_from_its_file_exactly(tmp_path):
+    d = dictionary.load('9x9')
+    config = command_net.ListenerConfig(utterances=48, epochs=40, batch=16, channels=32, hidden=24, lr=1e-2)
+    result = command_net.train(d, tmp_path / 'listener.pt', config, progress=False)
+    losses = [e['loss'] for e in result['log']]
+    assert losses[-1] < losses[0] - 0.5, losses                    # it fits what it hears
+    assert not (tmp_path / 'listener.pt.tmp').exists()
+    listener = command_net.Listener(tmp_path / 'listener.pt')
+    assert listener.config.verbs == [*d.verbs, command_net.OTHER] and listener.fits(d)
+    x = speech.to_model_audio(*speak('push the cup'))
+    verbs, nouns = listener.posteriors(x)
+    assert sum(verbs.values()) == pytest.approx(1) and sum(nouns.values()) == pytest.approx(1)
+    feats, lengths = command_net.batch_of([command_net.log_mel(x)])
+    trained = torch.load(tmp_path / 'listener.pt', weights_only=False)
+    net = command_net.CommandNet(command_net.ListenerConfig(**trained['config']))
+    net.load_state_dict(trained['model'])
+    net.eval()
+    with torch.no_grad():
+        again = net(feats, lengths)[0].softmax(-1)[0].tolist()
+    assert again == list(verbs.values())                              # atol 0
+    # For a dictionary of fewer words, the rest count as 'other'.
+    small = dictionary.load('3x3')
+    verbs3, nouns3 = listener.posteriors(x, small)
+    assert list(verbs3) == [*small.verbs, command_net.OTHER]
+    assert verbs3[command_net.OTHER] == pytest.approx(sum(p for w, p in verbs.items() if w not in small.verbs))
+
+
+@needs_espeak
+def test_the_shipped_listener_hears_voices_it_never_learnt_from_and_refuses_words_it_lacks():
+    recognizer = speech.Recognizer(dictionary.load('9x9'))
+    assert recognizer.listener_name == 'net' and recognizer.listener.path == command_net.SHIPPED
+    for text, voice, rate in (('grasp the spiky', 'en-gb-x-rp+m4', 150), ('pull the hammer', 'en-029+f5', 190),
+                              ('please point the cubes', 'en-us+klatt2', 170)):
+        result = recognizer.recognise(speech.to_model_audio(*speak(text, voice, rate)))
+        assert result.accepted and result.text == text.removeprefix('please '), result.reason
+        assert min(result.verb_posterior, result.noun_posterior) >= recognizer.min_posterior
+    result = recognizer.recognise(speech.to_model_audio(*speak('push the chair', 'en-us+m6', 160)))
+    assert not result.accepted and 'noun' in result.reason, result.reason
+
+
+def test_a_dictionary_the_shipped_listener_lacks_words_of_falls_back_to_the_grammar(tmp_path):
+    mine = tmp_path / 'dictionary.yaml'
+    mine.write_text(dictionary.DEFAULT_FILE.read_text().replace('spiky: 0.8', 'spiky: 0.8\n      pear: 0.85'))
+    d = dictionary.load('9x9', mine)
+    recognizer = speech.Recognizer(d)
+    assert recognizer.listener is None and recognizer.listener_name == 'grammar'
+    assert speech.Recognizer(dictionary.load('3x3')).listener_name == 'net'     # a subset of its words
+    with pytest.raises(ValueError, match='train-listener'):
+        speech.Recognizer(d, listener=command_net.SHIPPED)
+    with pytest.raises(FileNotFoundError, match='train-listener'):
+        speech.Recognizer(d, listener=tmp_path / 'none.pt')
+
+
+@needs_espeak
+def test_train_listener_writes_a_network_that_listen_takes(tmp_path, capsys):
+    from mtrnn_lang.cli import listen, options, train_listener
+    out = tmp_path / 'mine.pt'
+    assert train_listener.run(options(train_listener, out=out, utterances=64, epochs=1)) == 0
+    assert str(out) in capsys.readouterr().out and out.exists()
+    wav = tmp_path / 'cmd.wav'
+    import wave
+    with wave.open(str(wav), 'wb') as w:
+        w.setnchannels(1)
+        w.setsampwidth(2)
+        w.setframerate(16000)
+        w.writeframes(speech.to_model_audio(*speak('push the cup')).tobytes())
+    assert listen.run(options(listen, file=wav, listener=str(out), no_parser=True)) in (0, 1)
+    assert 'listener' not in capsys.readouterr().err
+    assert listen.run(options(listen, file=wav, listener=str(tmp_path / 'none.pt'), no_parser=True)) == 2
+    assert 'train-listener' in capsys.readouterr().err
