@@ -208,7 +208,7 @@ def speech_figures() -> list[Figure]:
                    f'{every["rejected"]}/{where}, rejected (say it again)'),
             Figure('speech.best_command_right', 100.0 * every['best_right'] / every['total'], '%', '',
                    f'{every["best_right"]}/{where}: the best command the recogniser found has the spoken verb and '
-                   f'noun, accepted or not (the acoustic model\'s ceiling for voices_exact; '
+                   f'noun, accepted or not (the ceiling of voices_exact for this recogniser; '
                    f'{every["best_right"] - every["exact"]} of them rejected)'),
             Figure('speech.voices_exact_grammar', 100.0 * grammar['exact'] / grammar['total'], '%', '',
                    f'{grammar["exact"]}/{grammar["total"]} of the same utterances with the grammar\'s rivals deciding '

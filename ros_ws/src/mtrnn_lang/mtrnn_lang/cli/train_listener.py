@@ -9,8 +9,8 @@ noise at 30 to 5 dB SNR; a share of them has a word the dictionary lacks in plac
 of the verb or the noun, or is no command at all. Without --out it writes the
 network the recogniser uses by default (mtrnn_lang/data/listener.pt, which the
 project ships); `mtrnn-lang listen --listener FILE` and the speech node's
-``listener`` parameter take another. About 12 minutes to speak and 30 to train on
-one core.
+``listener`` parameter take another. About 35 minutes on one core (34 here, speaking
+and training, with two other trainings on the machine's two cores).
 """
 from __future__ import annotations
 

@@ -79,11 +79,11 @@ DEFAULT_ACOUSTIC = 'adapted'
 # K AH P, and cup and car were confused more often.
 ACCENT_VARIANTS = False
 # The listener network's own settings, chosen on the validation voices (`mtrnn-lang listen --voices validation
-# --threshold 0 --min-posterior 0 --json`, the utterances' confidences and posteriors; and the same voices saying the
-# near commands and 20 sentences that are no command, apart from the bench's). With the network deciding, the
-# confidence test refuses right commands (at 0.5, 17 of the 243 there, and no wrong one), and the 60 sentences
-# were refused as 'other' at any setting. At confidence 0.05 and posterior 0.9: 237 exact, 0 wrong, 6 of the 60
-# near commands accepted ("lift the cap" as "lift the cup"); at 0.8, 241, 0 and 8; at 0.95, 231, 0 and 5.
+# --threshold 0 --min-posterior 0 --json`: every utterance's confidence and posteriors). With the network deciding,
+# the confidence test refuses only right commands (at 0.5, 17 of the 243 there, and no wrong one). At confidence
+# 0.05 and posterior 0.9 (`listen --voices validation`): 237 exact, 0 wrong, 6 of the 60 near commands ("lift the
+# cap" as "lift the cup") and none of the 60 sentences that are no command (bench.speech.TUNING_NON_COMMANDS)
+# accepted; at posterior 0.8, 241 exact, 0 wrong and 8 near commands; at 0.95, 231, 0 and 5.
 NET_THRESHOLD = 0.05
 NET_MIN_POSTERIOR = 0.9
 # Which command (check 4): 'net', the verb and noun posteriors of the listener network (``command_net``,
@@ -433,8 +433,9 @@ class Recognizer:
             text, (verb, noun), (p_verb, p_noun), rivals = self._which_command_net(heard_audio)
             if text is None:
                 facts.update(verb_posterior=p_verb, noun_posterior=p_noun)
-                return Recognition(None, confidence, f'not a command: heard {facts["heard"]!r}, but the '
-                                                     f'{" and the ".join(rivals)} not in the dictionary', **facts)
+                return Recognition(None, confidence, f'not a command: the {" and the ".join(rivals)} '
+                                                     f'{"is" if len(rivals) == 1 else "are"} no word of the '
+                                                     f'dictionary (nearest command {facts["heard"]!r})', **facts)
         else:
             text, (verb, noun), (p_verb, p_noun), rivals = self._which_command(x, text, score)
         facts.update(heard=text, verb_posterior=p_verb, noun_posterior=p_noun, rivals=rivals)
