@@ -39,7 +39,8 @@ def test_the_training_speaks_no_validation_or_unseen_voice_and_no_word_of_the_be
     other = sum(command_net.OTHER in (u['verb'], u['noun']) for u in said) / len(said)
     assert 0.25 < other < 0.35
     bench_words = {w for text in (*NEAR_COMMANDS, *NON_COMMANDS) for w in text.split()}
-    ours = {w for text in (*command_net.OTHER_VERBS, *command_net.OTHER_NOUNS) for w in text.split()}
+    ours = {w for text in (*command_net.OTHER_VERBS, *command_net.OTHER_NOUNS, *command_net.OTHER_WORDS)
+            for w in text.split()}
     known = {w for phrase in d.vocabulary() for w in phrase.split()}
     assert not (ours & bench_words) - known, 'the training must not say the bench\'s own near or non-commands'
     # The command's words stand for the dictionary word the class names (synonyms too).
@@ -90,12 +91,19 @@ def test_the_shipped_listener_hears_voices_it_never_learnt_from_and_refuses_word
     assert not result.accepted and 'noun' in result.reason, result.reason
 
 
+@needs_espeak     # the adapted acoustic model is built with espeak-ng's voices
 def test_a_dictionary_the_shipped_listener_lacks_words_of_falls_back_to_the_grammar(tmp_path):
     mine = tmp_path / 'dictionary.yaml'
     mine.write_text(dictionary.DEFAULT_FILE.read_text().replace('spiky: 0.8', 'spiky: 0.8\n      pear: 0.85'))
     d = dictionary.load('9x9', mine)
     recognizer = speech.Recognizer(d)
     assert recognizer.listener is None and recognizer.listener_name == 'grammar'
+    synonym = tmp_path / 'synonym.yaml'           # a synonym it never heard is a word it lacks too
+    synonym.write_text(dictionary.DEFAULT_FILE.read_text().replace('  grab: grasp', '  grab: grasp\n  shove: push'))
+    assert speech.Recognizer(dictionary.load('9x9', synonym)).listener_name == 'grammar'
+    (tmp_path / 'broken.pt').write_bytes(b'not a network')
+    with pytest.raises(ValueError, match='not a listener network'):
+        speech.Recognizer(dictionary.load('9x9'), listener=tmp_path / 'broken.pt')
     assert speech.Recognizer(dictionary.load('3x3')).listener_name == 'net'     # a subset of its words
     with pytest.raises(ValueError, match='train-listener'):
         speech.Recognizer(d, listener=command_net.SHIPPED)
@@ -107,6 +115,8 @@ def test_a_dictionary_the_shipped_listener_lacks_words_of_falls_back_to_the_gram
 def test_train_listener_writes_a_network_that_listen_takes(tmp_path, capsys):
     from mtrnn_lang.cli import listen, options, train_listener
     out = tmp_path / 'mine.pt'
+    assert train_listener.run(options(train_listener, dictionary='3x3', utterances=64, epochs=1)) == 2
+    assert '--out' in capsys.readouterr().err                  # never over the shipped 9x9 listener
     assert train_listener.run(options(train_listener, out=out, utterances=64, epochs=1)) == 0
     assert str(out) in capsys.readouterr().out and out.exists()
     wav = tmp_path / 'cmd.wav'

@@ -141,7 +141,8 @@ def test_a_command_that_could_be_another_is_not_accepted_but_says_what_it_could_
     assert not result.accepted
     assert "'pear' or 'pair'" in result.reason or "'pair' or 'pear'" in result.reason, result.reason
     assert 'say it again' in result.reason
-    assert result.noun_posterior < 0.6 and result.verb_posterior >= speech.MIN_POSTERIOR
+    assert homophones.listener_name == 'grammar'                # the listener network lacks 'pear' and 'pair'
+    assert result.noun_posterior < 0.6 and result.verb_posterior >= homophones.min_posterior
 
 
 @needs_espeak

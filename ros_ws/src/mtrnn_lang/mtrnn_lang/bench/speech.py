@@ -19,7 +19,8 @@ NON_COMMANDS = (
 
 # Commands with a word the dictionary lacks, in place of its verb or its noun: each said once per noise level in
 # an unseen voice (``near_commands``). None may be heard as a command ("push the chair" is not "push the car").
-# No setting of the recogniser was chosen on them.
+# No setting of the recogniser was chosen on them in these voices; `mtrnn-lang listen --voices GROUP` says the same
+# texts in the tuning groups' voices, where the listener's least posterior was chosen.
 NEAR_COMMANDS = (
     'push the chair', 'lift the bottle', 'touch the table', 'pull the rope', 'grasp the pen', 'point at the window',
     'reach the shelf', 'slide left the book', 'throw the cup', 'drop the hammer', 'paint the car', 'hit the ball',

@@ -34,7 +34,8 @@ def add_arguments(parser):
                              f'which nothing is published (default: {NET_THRESHOLD} with the listener network, '
                              f'{DEFAULT_THRESHOLD} with the grammar\'s rivals)')
     parser.add_argument('--min-posterior', type=float, default=None,
-                        help='how sure the verb and the noun must each be against their closest rival, 0-1 '
+                        help='how sure the verb and the noun must each be, 0-1 (the listener network\'s posterior; '
+                             'the grammar\'s: against the closest rival) '
                              f'(default: {NET_MIN_POSTERIOR} with the listener network, {MIN_POSTERIOR} with the '
                              f'grammar\'s rivals); lower accepts more and mishears more')
     parser.add_argument('--acoustic', default=None, metavar='MODEL',

@@ -21,7 +21,9 @@ from pathlib import Path
 def add_arguments(parser):
     from ..language.command_net import SHIPPED, ListenerConfig
     c = ListenerConfig()
-    parser.add_argument('--out', type=Path, default=SHIPPED, help='the network file to write (default: %(default)s)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help=f'the network file to write (default, for the bundled 9x9 dictionary only: {SHIPPED}, '
+                             f'the shipped one)')
     parser.add_argument('--dictionary', default='9x9', help='dictionary name (default: %(default)s)')
     parser.add_argument('--dictionary-file', default=None, help='your own dictionary YAML')
     parser.add_argument('--utterances', type=int, default=c.utterances,
@@ -44,6 +46,12 @@ def run(args) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     d = dictionary.load(args.dictionary, args.dictionary_file)
+    if args.out is None:
+        if args.dictionary != '9x9' or args.dictionary_file:
+            print('error: give --out FILE: only a listener for the bundled 9x9 dictionary replaces the shipped one',
+                  file=sys.stderr)
+            return 2
+        args.out = command_net.SHIPPED
     config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed)
     result = command_net.train(d, args.out, config, progress=sys.stderr.isatty())
     print(f'{args.out}: trained on {config.utterances} utterances for {config.epochs} epochs in '

@@ -62,6 +62,7 @@ class ListenerConfig:
     seed: int = 0
     verbs: list[str] = field(default_factory=list)   # the dictionary's words, then OTHER (set by ``train``)
     nouns: list[str] = field(default_factory=list)
+    phrases: dict[str, str] = field(default_factory=dict)   # every verb and noun phrase it heard -> its word
 
 
 # ---------------------------------------------------------------------------- features
@@ -147,16 +148,21 @@ class Listener:
         path = Path(path)
         if not path.exists():
             raise FileNotFoundError(f'{path}: no listener network; train one with `mtrnn-lang train-listener`')
-        state = torch.load(path, map_location='cpu', weights_only=False)
-        self.config = ListenerConfig(**state['config'])
-        self.net = CommandNet(self.config)
-        self.net.load_state_dict(state['model'])
+        try:
+            state = torch.load(path, map_location='cpu', weights_only=True)
+            self.config = ListenerConfig(**state['config'])
+            self.net = CommandNet(self.config)
+            self.net.load_state_dict(state['model'])
+        except Exception as exc:      # a truncated file, another kind of checkpoint, another version's network
+            raise ValueError(f'{path}: not a listener network ({exc}); train one with `mtrnn-lang '
+                             f'train-listener`') from exc
         self.net.eval()
         self.path = path
 
     def fits(self, d: Dictionary) -> bool:
-        """Whether the network knows all of ``d``'s verbs and nouns (it may know more)."""
-        return set(d.verbs) <= set(self.config.verbs) and set(d.nouns) <= set(self.config.nouns)
+        """Whether the network heard every verb and noun of ``d``, and every synonym of theirs meaning the same
+        word (it may know more)."""
+        return known_phrases(d).items() <= self.config.phrases.items()
 
     @torch.no_grad()
     def posteriors(self, samples: np.ndarray, d: Dictionary | None = None
@@ -175,6 +181,17 @@ class Listener:
 
 
 # ---------------------------------------------------------------------------- training data
+
+def classes(d: Dictionary) -> tuple[list[str], list[str]]:
+    """The network's verb and noun classes for dictionary ``d``: its words, then OTHER."""
+    return [*d.verbs, OTHER], [*d.nouns, OTHER]
+
+
+def known_phrases(d: Dictionary) -> dict[str, str]:
+    """Every phrase of ``d`` that says a verb or a noun (synonyms too) -> the word it stands for."""
+    from .speech import spoken_phrases
+    return {**spoken_phrases(d, 'verb'), **spoken_phrases(d, 'noun')}
+
 
 def training_voices() -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The accents and variants the listener learns from: the tuning accents with every espeak-ng variant
@@ -232,7 +249,7 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True):
 
     from .speech import to_model_audio
     from .voices import in_noise, speak
-    verbs, nouns = [*d.verbs, OTHER], [*d.nouns, OTHER]
+    verbs, nouns = classes(d)
     feats, v, n = [], [], []
     for i, u in enumerate(tqdm(list(training_utterances(d, count, seed)), desc='speaking', unit='utterance',
                                disable=not progress, dynamic_ncols=True)):
@@ -267,7 +284,8 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
     """Train a listener on ``d``'s commands and save it (atomically) to ``out``; returns its log."""
     from tqdm import tqdm
     config = config or ListenerConfig()
-    config.verbs, config.nouns = [*d.verbs, OTHER], [*d.nouns, OTHER]
+    config.verbs, config.nouns = classes(d)
+    config.phrases = known_phrases(d)
     torch.manual_seed(config.seed)
     rng = torch.Generator().manual_seed(config.seed)
     start = time.time()
@@ -302,8 +320,19 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
 
 
 def save(net: CommandNet, out: str | Path, log: list[dict]) -> None:
+    """Write the network atomically: a reader sees the old file or the new one, never half of one."""
+    import os
+    import tempfile
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + '.tmp')
-    torch.save({'config': asdict(net.config), 'model': net.state_dict(), 'log': log}, tmp)
-    tmp.replace(out)
+    fd, tmp = tempfile.mkstemp(prefix=out.name + '.', suffix='.tmp', dir=out.parent)
+    try:
+        with os.fdopen(fd, 'wb') as f:
+            torch.save({'config': asdict(net.config), 'model': net.state_dict(), 'log': log}, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)          # mkstemp's 0600 would hide it from other users of an installed package
+        os.replace(tmp, out)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -16,15 +16,17 @@ command only when it passes four checks, each with its own reason:
    with the free phone loop's over the same audio (a likelihood ratio, the
    classic garbage-model test), mapped to [0, 1] and held to a threshold;
 4. which command: the verb and the noun each clearly beat every other, and
-   both reach ``MIN_POSTERIOR`` ("heard 'lift' or 'reach'; say it again"
+   both reach the least posterior ("heard 'lift' or 'reach'; say it again"
    otherwise). By default (``listener='net'``) the posteriors are the listener
-   network's (``command_net``), which also knows words the dictionary lacks and
-   refuses them. With ``listener='grammar'`` (and for a dictionary with words
+   network's (``command_net``, least posterior ``NET_MIN_POSTERIOR``), which
+   also knows words the dictionary lacks and refuses them; with it check 3's
+   threshold is all but off (``NET_THRESHOLD``), as on the validation voices it
+   refused right commands only. With ``listener='grammar'`` (and for a dictionary with words
    the shipped network lacks) the best command of the grammar is held against
    the best of the grammar without its verb (and the verb's synonyms) and the
    best without its noun, and the score margins give the posteriors; a rival
    that outscores the grammar's own choice (its beam lost the better path)
-   takes its place.
+   takes its place (least posterior ``MIN_POSTERIOR``).
 """
 from __future__ import annotations
 
@@ -114,7 +116,9 @@ class Recognition:
     speech_s: float = 0.0   # seconds of speech found
     margin: float = -math.inf  # grammar minus phone-loop acoustic log-likelihood per speech frame
     unexplained: float = 1.0   # fraction of speech frames the grammar left to silence
-    verb_posterior: float = 0.0   # the heard verb against its closest rival (0..1)
+    # How sure the heard verb is (0..1): the listener network's posterior (of 'other' where it heard a word the
+    # dictionary lacks), or with the grammar's rivals, against the closest of them.
+    verb_posterior: float = 0.0
     noun_posterior: float = 0.0
     rivals: tuple[str, str] = ('', '')   # the closest other verb and noun ('' if none was found)
 

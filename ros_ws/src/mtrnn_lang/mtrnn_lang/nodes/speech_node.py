@@ -43,12 +43,13 @@ class SpeechNode(Node):
         super().__init__('speech')
         name = declare(self, 'dictionary', '9x9', 'dictionary whose commands are recognised', read_only=True)
         path = declare(self, 'dictionary_file', '', "'' = the bundled dictionary; or your own YAML", read_only=True)
-        own = ' (-1: the listener\'s own, net {} / grammar {})'
+        own = ' (-1.0: the listener\'s own, net {} / grammar {})'
         threshold = float(declare(self, 'confidence_threshold', -1.0, 'publish only recognitions at least this '
                                   'confident' + own.format(speech.NET_THRESHOLD, speech.DEFAULT_THRESHOLD),
                                   read_only=True, low=-1.0, high=1.0))
-        sure = float(declare(self, 'min_posterior', -1.0, 'publish only commands whose verb and noun each beat their '
-                             'closest rival this surely' + own.format(speech.NET_MIN_POSTERIOR, speech.MIN_POSTERIOR),
+        sure = float(declare(self, 'min_posterior', -1.0, 'publish only commands whose verb and noun each have this '
+                             'posterior (the network\'s; the grammar\'s: against the closest rival)'
+                             + own.format(speech.NET_MIN_POSTERIOR, speech.MIN_POSTERIOR),
                              read_only=True, low=-1.0, high=1.0))
         model = declare(self, 'acoustic_model', speech.DEFAULT_ACOUSTIC, "adapted (pocketsphinx's model adapted to "
                         "the commands), bundled, or a folder from `mtrnn-lang adapt-speech`", read_only=True)
