@@ -21,6 +21,21 @@ def test_parser_answers_over_dds_and_survives_bad_input(ros_env, ros_node, tmp_p
         assert spin_until(ros_node, lambda: pub.get_subscription_count() and status_sub.get_publisher_count()
                           and sem_sub.get_publisher_count(), 30)
 
+        # Discovery is two-sided: this side can see the parser's reader before the parser has matched this
+        # writer, and a command sent then is lost (under a full suite's load: 'no answer to fly kite'). A command
+        # resent until the first answer comes makes the link whole; then every command must be answered.
+        for _ in range(30):
+            pub.publish(String(data='touch the cup'))
+            if spin_until(ros_node, lambda: bool(statuses), 1):
+                break
+        assert statuses, 'the parser never answered'
+        assert spin_until(ros_node, lambda: bool(semantic), 5)
+        while True:            # until the answers to any resent commands have come too
+            seen = len(statuses)
+            if not spin_until(ros_node, lambda seen=seen: len(statuses) > seen, 1):
+                break
+        del statuses[:], semantic[:]
+
         def ask(text):
             n = len(statuses)
             pub.publish(String(data=text))
