@@ -233,6 +233,11 @@ def spoken_phrases(d: Dictionary, part: str) -> dict[str, str]:
     return {phrase: word for phrase, word in [*((w, w) for w in table), *d.synonyms.items()] if word in table}
 
 
+def spoken_fillers(d: Dictionary, kind: str) -> list[str]:
+    """The fillers of ``kind`` ('article' or 'polite', ``SPOKEN_FILLERS``) that dictionary ``d`` has."""
+    return [w for w in SPOKEN_FILLERS[kind] if w in d.fillers]
+
+
 def jsgf_grammar(d: Dictionary, without: tuple[str, str] | None = None) -> str:
     """The JSGF grammar of spoken verb-noun commands, from the dictionary.
 
@@ -248,8 +253,7 @@ def jsgf_grammar(d: Dictionary, without: tuple[str, str] | None = None) -> str:
     def phrases(part):
         return sorted(p for p, w in spoken_phrases(d, part).items() if without != (part, w))
     verbs, nouns = phrases('verb'), phrases('noun')
-    polite = [w for w in SPOKEN_FILLERS['polite'] if w in d.fillers]
-    article = [w for w in SPOKEN_FILLERS['article'] if w in d.fillers]
+    polite, article = spoken_fillers(d, 'polite'), spoken_fillers(d, 'article')
     pre = post = f'[{" | ".join(polite)}] ' if polite else ''
     art = f'[{" | ".join(article)}] ' if article else ''
     name = 'commands_' + d.name + (f'_without_{without[1]}' if without else '')
@@ -494,7 +498,7 @@ class Recognizer:
         lacking = tuple(part for part, word in zip(('verb', 'noun'), best) if word == OTHER)
         if lacking:
             return None, tuple(best), tuple(posteriors), lacking
-        article = next((w for w in SPOKEN_FILLERS['article'] if w in self.dictionary.fillers), '')
+        article = next(iter(spoken_fillers(self.dictionary, 'article')), '')
         return ' '.join(w for w in (best[0], article, best[1]) if w), tuple(best), tuple(posteriors), tuple(rivals)
 
     def _decode(self, search: str, x: np.ndarray) -> tuple[str, float, list[tuple[str, int, int]]]:
