@@ -50,10 +50,41 @@ def test_the_training_speaks_no_validation_or_unseen_voice_and_no_word_of_the_be
     assert said[:50] == list(command_net.training_utterances(d, 50, seed=3))      # the same draw every run
 
 
+def test_another_speakers_features_move_the_formants_and_stretch_the_time():
+    t = np.arange(60)
+    feats = np.zeros((60, command_net.N_MELS), np.float32)
+    feats[:, 20] = np.sin(t / 3)                       # a formant in band 20 that comes and goes
+    same = command_net.warped(feats, 1.0, 1.0)
+    assert np.abs(same - (feats - feats.mean(axis=0))).max() < 1e-6
+    def formant(f):
+        return int(np.argmax(np.abs(f).sum(axis=0)))
+    assert formant(command_net.warped(feats, 1.1, 1.0)) > 20 > formant(command_net.warped(feats, 0.9, 1.0))
+    longer = command_net.warped(feats, 1.0, 1.2)
+    assert len(longer) == 72 and np.abs(longer.mean(axis=0)).max() < 1e-5
+    assert len(command_net.warped(feats[:1], 1.05, 0.5)) == 1
+
+
+def test_a_listener_can_be_trained_without_an_accent_and_measured_on_it(capsys):
+    from mtrnn_lang.cli import listen, options
+    from mtrnn_lang.language.voices import spoken_commands
+    d = dictionary.load('9x9')
+    said = list(command_net.training_utterances(d, 400, seed=1, leave_out=('en-gb-scotland',)))
+    assert {u['voice'].partition('+')[0] for u in said} == set(VOICE_GROUPS['tuning'][0]) - {'en-gb-scotland'}
+    with pytest.raises(ValueError, match='no accent'):
+        command_net.training_voices(VOICE_GROUPS['tuning'][0])
+    heard = list(spoken_commands('validation', accent='en-gb-scotland'))
+    assert {c['voice'].partition('+')[0] for c in heard} == {'en-gb-scotland'}
+    assert {c['voice'].partition('+')[2] for c in heard} <= set(VOICE_GROUPS['validation'][1])
+    assert [c['text'] for c in heard] == [c['text'] for c in spoken_commands('validation')]    # the same draw
+    assert listen.run(options(listen, voices='validation', accent='en-us-nyc')) == 2     # an unseen accent
+    assert '--accent' in capsys.readouterr().err
+
+
 @needs_espeak
 def test_a_small_listener_learns_and_comes_back_from_its_file_exactly(tmp_path):
     d = dictionary.load('9x9')
-    config = command_net.ListenerConfig(utterances=48, epochs=40, batch=16, channels=32, hidden=24, lr=1e-2)
+    config = command_net.ListenerConfig(utterances=48, epochs=40, batch=16, channels=32, hidden=24, lr=1e-2,
+                                        warp=0.1, stretch=0.1)
     result = command_net.train(d, tmp_path / 'listener.pt', config, progress=False)
     losses = [e['loss'] for e in result['log']]
     assert losses[-1] < losses[0] - 0.5, losses                    # it fits what it hears

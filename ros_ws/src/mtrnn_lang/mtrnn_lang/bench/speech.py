@@ -35,22 +35,23 @@ TUNING_NON_COMMANDS = (
     'nice to meet you', 'see you later', 'what is that', 'pass the salt')
 
 
-def tuning_non_commands(group: str, seed: int = 0):
-    """Each of TUNING_NON_COMMANDS once per noise level in a voice and rate of ``group``: dicts of text, voice,
-    rate, snr."""
+def tuning_non_commands(group: str, seed: int = 0, accent: str | None = None):
+    """Each of TUNING_NON_COMMANDS once per noise level in a voice and rate of ``group`` (``accent``: in that
+    accent only): dicts of text, voice, rate, snr."""
     rng = np.random.default_rng([seed, 2, list(VOICE_GROUPS).index(group)])
     for snr in NOISE_SNR_DB:
         for text in TUNING_NON_COMMANDS:
-            yield dict(text=text, voice=draw_voice(group, rng), rate=int(RATES[rng.integers(len(RATES))]), snr=snr)
+            yield dict(text=text, voice=draw_voice(group, rng, accent), rate=int(RATES[rng.integers(len(RATES))]),
+                       snr=snr)
 
 
-def near_commands(seed: int = 0, group: str = 'unseen'):
-    """Each of NEAR_COMMANDS once per noise level in a voice and rate of ``group`` (the bench's: 'unseen'):
-    dicts of text, voice, rate, snr."""
+def near_commands(seed: int = 0, group: str = 'unseen', accent: str | None = None):
+    """Each of NEAR_COMMANDS once per noise level in a voice and rate of ``group`` (the bench's: 'unseen';
+    ``accent``: a tuning group's voices in that accent only): dicts of text, voice, rate, snr."""
     rng = np.random.default_rng([seed, 1] if group == 'unseen' else [seed, 1, list(VOICE_GROUPS).index(group)])
     for snr in NOISE_SNR_DB:
         for text in NEAR_COMMANDS:
-            voice = draw_voice(group, rng) if group != 'unseen' else _unseen_voice(rng)
+            voice = draw_voice(group, rng, accent) if group != 'unseen' else _unseen_voice(rng)
             yield dict(text=text, voice=voice, rate=int(RATES[rng.integers(len(RATES))]), snr=snr)
 
 

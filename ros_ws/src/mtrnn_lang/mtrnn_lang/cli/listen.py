@@ -59,6 +59,10 @@ def add_arguments(parser):
     parser.add_argument('--voices', choices=TUNING_GROUPS, default=None,
                         help='count the commands spoken in these espeak-ng voices (needs espeak-ng) instead of '
                              'listening')
+    parser.add_argument('--accent', default=None, metavar='ACCENT',
+                        help="with --voices: the group's voice variants in this one of its accents only (e.g. the "
+                             "accent a listener was trained without: `mtrnn-lang train-listener "
+                             "--leave-out-accent`)")
     parser.add_argument('--json', type=Path, default=None, metavar='OUT.json',
                         help='with --voices: also write the counts and every utterance\'s outcome here')
 
@@ -69,7 +73,11 @@ TUNING_GROUPS = ('tuning', 'validation', 'adaptation')
 
 def run(args) -> int:
     from ..language import acoustic, dictionary, speech
-
+    from ..language.voices import VOICE_GROUPS
+    if args.accent and (not args.voices or args.accent not in VOICE_GROUPS[args.voices][0]):
+        print(f'error: --accent takes one of the accents of --voices GROUP (tuning, validation and adaptation: '
+              f'{", ".join(VOICE_GROUPS["tuning"][0])})', file=sys.stderr)
+        return 2
     try:
         recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
                                        args.threshold, args.min_posterior, args.acoustic or speech.DEFAULT_ACOUSTIC,
@@ -79,7 +87,7 @@ def run(args) -> int:
         print(f'error: {exc}', file=sys.stderr)
         return 2
     if args.voices:
-        return _voices(recognizer, args.voices, args.json)
+        return _voices(recognizer, args.voices, args.json, args.accent)
     if args.file is not None:
         try:
             results = [recognizer.recognise_file(args.file)]
@@ -99,7 +107,7 @@ def run(args) -> int:
     return _with_parser(args, results)
 
 
-def _voices(recognizer, group: str, out: Path | None) -> int:
+def _voices(recognizer, group: str, out: Path | None, accent: str | None = None) -> int:
     import json
     import shutil
 
@@ -111,9 +119,10 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
               file=sys.stderr)
         return 2
     accents, variants = VOICE_GROUPS[group]
+    accents = (accent,) if accent else accents
     print(f'{group} voices: {", ".join(accents)} with variants {", ".join(v or "(own)" for v in variants)}; '
           f'acoustic model {recognizer.acoustic}; listener {recognizer.listener_name}', flush=True)
-    results = heard_commands(recognizer, CommandParser(recognizer.dictionary), spoken_commands(group),
+    results = heard_commands(recognizer, CommandParser(recognizer.dictionary), spoken_commands(group, accent=accent),
                              progress=True)
     counts = tally(results)
     for level, c in counts.items():
@@ -122,15 +131,15 @@ def _voices(recognizer, group: str, out: Path | None) -> int:
         if r['outcome'] != 'exact':
             print(f'  {r["outcome"]}: {r["text"]!r} ({r["voice"]}, {r["rate"]} wpm, {r["snr"] or "clean"}): '
                   f'{r["heard"]}')
-    near = near_heard(recognizer, near_commands(group=group))
+    near = near_heard(recognizer, near_commands(group=group, accent=accent))
     print(f'  near commands accepted: {len(near)}' + ''.join(f'\n    {n}' for n in near))
-    said = list(tuning_non_commands(group))
+    said = list(tuning_non_commands(group, accent=accent))
     non = near_heard(recognizer, said)
     print(f'  sentences that are no command accepted: {len(non)} of {len(said)}'
           + ''.join(f'\n    {n}' for n in non))
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({'group': group, 'acoustic': str(recognizer.acoustic),
+        out.write_text(json.dumps({'group': group, 'accent': accent, 'acoustic': str(recognizer.acoustic),
                                    'listener': recognizer.listener_name, 'counts': counts,
                                    'near_accepted': near, 'non_commands_accepted': non, 'utterances': results},
                                   indent=1) + '\n')

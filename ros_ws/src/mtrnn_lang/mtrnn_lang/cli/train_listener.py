@@ -20,6 +20,7 @@ from pathlib import Path
 
 def add_arguments(parser):
     from ..language.command_net import SHIPPED, ListenerConfig
+    from ..language.voices import VOICE_GROUPS
     c = ListenerConfig()
     parser.add_argument('--out', type=Path, default=None,
                         help=f'the network file to write (default, for the bundled 9x9 dictionary only: {SHIPPED}, '
@@ -30,6 +31,16 @@ def add_arguments(parser):
                         help='spoken commands to learn from (default: %(default)s)')
     parser.add_argument('--epochs', type=int, default=c.epochs, help='passes over them (default: %(default)s)')
     parser.add_argument('--seed', type=int, default=c.seed, help='the draw of voices and words (default: %(default)s)')
+    parser.add_argument('--warp', type=float, default=c.warp,
+                        help="scale each utterance's frequencies by up to 1 +- this, anew each epoch (another "
+                             "speaker's vocal tract; default: %(default)s)")
+    parser.add_argument('--stretch', type=float, default=c.stretch,
+                        help="and its duration by up to 1 +- this (default: %(default)s)")
+    parser.add_argument('--leave-out-accent', action='append', default=[], metavar='ACCENT',
+                        choices=VOICE_GROUPS['tuning'][0],
+                        help='never hear this tuning accent (repeatable), to measure on it how the listener '
+                             'copes with an accent it never heard: `mtrnn-lang listen --voices validation '
+                             '--accent ACCENT --listener FILE`; needs --out')
     parser.add_argument('--threads', type=int, default=None, help='PyTorch threads (default: PyTorch\'s)')
 
 
@@ -47,12 +58,13 @@ def run(args) -> int:
         torch.set_num_threads(args.threads)
     d = dictionary.load(args.dictionary, args.dictionary_file)
     if args.out is None:
-        if args.dictionary != '9x9' or args.dictionary_file:
-            print('error: give --out FILE: only a listener for the bundled 9x9 dictionary replaces the shipped one',
-                  file=sys.stderr)
+        if args.dictionary != '9x9' or args.dictionary_file or args.leave_out_accent:
+            print('error: give --out FILE: only a listener for the bundled 9x9 dictionary that heard every tuning '
+                  'accent replaces the shipped one', file=sys.stderr)
             return 2
         args.out = command_net.SHIPPED
-    config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed)
+    config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed,
+                                        warp=args.warp, stretch=args.stretch, leave_out=args.leave_out_accent)
     result = command_net.train(d, args.out, config, progress=sys.stderr.isatty())
     print(f'{args.out}: trained on {config.utterances} utterances for {config.epochs} epochs in '
           f'{result["seconds"] / 60:.1f} min (loss {result["log"][-1]["loss"]:.3f}); '

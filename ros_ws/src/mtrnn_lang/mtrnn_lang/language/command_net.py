@@ -27,6 +27,7 @@ N_MELS = 40
 WINDOW = 400                 # 25 ms
 HOP = 160                    # 10 ms
 N_FFT = 512
+NOISE_SEEDS = 1_000_000_000  # the training's noise seeds start here, far from the bench's (``training_set``)
 SHIPPED = Path(__file__).resolve().parent.parent / 'data' / 'listener.pt'
 
 # Words the training says in place of the verb or the noun, for the 'other' class. None of them is in the
@@ -60,6 +61,9 @@ class ListenerConfig:
     batch: int = 64
     lr: float = 2e-3
     seed: int = 0
+    warp: float = 0.0            # each utterance's frequencies scaled by up to 1 +- warp (a vocal tract's length)
+    stretch: float = 0.0         # and its duration by up to 1 +- stretch, anew each epoch (``warped``)
+    leave_out: list[str] = field(default_factory=list)   # tuning accents it never hears (``training_voices``)
     verbs: list[str] = field(default_factory=list)   # the dictionary's words, then OTHER (set by ``train``)
     nouns: list[str] = field(default_factory=list)
     phrases: dict[str, str] = field(default_factory=dict)   # every verb and noun phrase it heard -> its word
@@ -193,21 +197,24 @@ def known_phrases(d: Dictionary) -> dict[str, str]:
     return {**spoken_phrases(d, 'verb'), **spoken_phrases(d, 'noun')}
 
 
-def training_voices() -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """The accents and variants the listener learns from: the tuning accents with every espeak-ng variant
-    that neither the validation nor the unseen voices use (``voices.VOICE_GROUPS``)."""
+def training_voices(leave_out=()) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The accents and variants the listener learns from: the tuning accents but ``leave_out`` with every
+    espeak-ng variant that neither the validation nor the unseen voices use (``voices.VOICE_GROUPS``)."""
     from .voices import VARIANTS, VOICE_GROUPS
     held = {v for group in ('validation', 'unseen') for v in VOICE_GROUPS[group][1]}
-    accents = VOICE_GROUPS['tuning'][0]
+    accents = tuple(a for a in VOICE_GROUPS['tuning'][0] if a not in leave_out)
+    if not accents:
+        raise ValueError(f'leaving out {", ".join(leave_out)} leaves no accent to learn from')
     return accents, tuple(v for v in ('', *VARIANTS) if v not in held)
 
 
-def training_utterances(d: Dictionary, count: int, seed: int, other_share: float = 0.3):
-    """``count`` utterances to learn from: dicts of text, verb and noun class, voice, rate, pitch and snr. A share
-    ``other_share`` has a word the dictionary lacks in place of the verb, the noun or both (class OTHER)."""
+def training_utterances(d: Dictionary, count: int, seed: int, other_share: float = 0.3, leave_out=()):
+    """``count`` utterances to learn from (in ``training_voices(leave_out)``): dicts of text, verb and noun
+    class, voice, rate, pitch and snr. A share ``other_share`` has a word the dictionary lacks in place of the
+    verb, the noun or both (class OTHER)."""
     from .speech import SPOKEN_FILLERS, spoken_phrases
     rng = np.random.default_rng([seed, 7])
-    accents, variants = training_voices()
+    accents, variants = training_voices(leave_out)
     verbs, nouns = spoken_phrases(d, 'verb'), spoken_phrases(d, 'noun')
     verb_phrases, noun_phrases = sorted(verbs), sorted(nouns)
     polite, article = SPOKEN_FILLERS['polite'], SPOKEN_FILLERS['article']
@@ -243,7 +250,7 @@ def training_utterances(d: Dictionary, count: int, seed: int, other_share: float
                    pitch=int(rng.integers(20, 80)), snr=pick((None, None, 30, 20, 15, 10, 5)))
 
 
-def training_set(d: Dictionary, count: int, seed: int, progress: bool = True):
+def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, leave_out=()):
     """The features and class indices of ``training_utterances``: (list of arrays, verb tensor, noun tensor)."""
     from tqdm import tqdm
 
@@ -251,10 +258,12 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True):
     from .voices import in_noise, speak
     verbs, nouns = classes(d)
     feats, v, n = [], [], []
-    for i, u in enumerate(tqdm(list(training_utterances(d, count, seed)), desc='speaking', unit='utterance',
-                               disable=not progress, dynamic_ncols=True)):
+    said = list(training_utterances(d, count, seed, leave_out=leave_out))
+    for i, u in enumerate(tqdm(said, desc='speaking', unit='utterance', disable=not progress, dynamic_ncols=True)):
+        # Noise and room of their own: the bench's and the tuning's utterances draw their noise from seeds 0 on.
         audio = in_noise(to_model_audio(*speak(u['text'], u['voice'], u['rate'], u['pitch'])), u['snr'],
-                         seed=seed * 1_000_003 + i, pad_s=float(np.random.default_rng(i).uniform(0.05, 0.5)))
+                         seed=NOISE_SEEDS + seed * 1_000_003 + i,
+                         pad_s=float(np.random.default_rng([seed, 13, i]).uniform(0.05, 0.5)))
         feats.append(log_mel(audio))
         v.append(verbs.index(u['verb']))
         n.append(nouns.index(u['noun']))
@@ -262,6 +271,35 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True):
 
 
 # ---------------------------------------------------------------------------- training
+
+def _mel_centres() -> np.ndarray:
+    def mel(f):
+        return 2595 * np.log10(1 + f / 700)
+    return 700 * (10 ** (np.linspace(mel(60), mel(7600), N_MELS + 2)[1:-1] / 2595) - 1)
+
+
+MEL_CENTRES = _mel_centres()       # Hz, the bands' centres
+
+
+def warped(feats: np.ndarray, freq: float, time: float) -> np.ndarray:
+    """Log-mel features as another speaker would give them: the spectrum scaled by ``freq`` (vocal tract length
+    perturbation: a formant at f Hz moves to freq * f) and the duration by ``time``."""
+    out = feats
+    if freq != 1.0:       # band k now shows what was at centre_k / freq
+        source = np.interp(MEL_CENTRES / freq, MEL_CENTRES, np.arange(N_MELS))
+        lo = np.clip(np.floor(source).astype(int), 0, N_MELS - 1)
+        hi = np.minimum(lo + 1, N_MELS - 1)
+        w = (source - lo).astype(np.float32)
+        out = out[:, lo] * (1 - w) + out[:, hi] * w
+    if time != 1.0:
+        frames = max(1, int(round(len(out) * time)))
+        source = np.linspace(0, len(out) - 1, frames)
+        lo = np.floor(source).astype(int)
+        hi = np.minimum(lo + 1, len(out) - 1)
+        w = (source - lo).astype(np.float32)[:, None]
+        out = out[lo] * (1 - w) + out[hi] * w
+    return (out - out.mean(axis=0)).astype(np.float32)
+
 
 def spec_augment(x: torch.Tensor, rng: torch.Generator) -> torch.Tensor:
     """Two frequency masks of up to 6 bands and two time masks of up to 8 frames per utterance."""
@@ -289,21 +327,30 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
     torch.manual_seed(config.seed)
     rng = torch.Generator().manual_seed(config.seed)
     start = time.time()
-    feats, verbs, nouns = data or training_set(d, config.utterances, config.seed, progress)
+    feats, verbs, nouns = data or training_set(d, config.utterances, config.seed, progress, config.leave_out)
     net = CommandNet(config)
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=1e-2)
     steps = config.epochs * math.ceil(len(feats) / config.batch)
     schedule = torch.optim.lr_scheduler.OneCycleLR(opt, config.lr, total_steps=steps, pct_start=0.1)
-    order = np.argsort([len(f) for f in feats])   # batches of similar length, shuffled
+    lengths = np.array([len(f) for f in feats], np.float64)
+    jitter = np.random.default_rng(config.seed)
     log = []
     bar = tqdm(total=steps, desc='training', unit='batch', disable=not progress, dynamic_ncols=True)
     for epoch in range(config.epochs):
         net.train()
+        # Batches of similar length (padding wastes little), drawn anew each epoch: sorted by length give or
+        # take 0.2 s, then shuffled.
+        order = np.argsort(lengths + jitter.uniform(0, 20, len(lengths)))
         chunks = [order[i:i + config.batch] for i in range(0, len(order), config.batch)]
         total = 0.0
         for k in torch.randperm(len(chunks), generator=rng).tolist():
             idx = chunks[k]
-            x, lengths = batch_of([feats[i] for i in idx])
+            if config.warp or config.stretch:
+                scale = 1 + (torch.rand(len(idx), 2, generator=rng) * 2 - 1) * torch.tensor([config.warp,
+                                                                                            config.stretch])
+                x, lengths = batch_of([warped(feats[i], float(f), float(t)) for i, (f, t) in zip(idx, scale)])
+            else:
+                x, lengths = batch_of([feats[i] for i in idx])
             _, loss = net(spec_augment(x, rng), lengths, (verbs[idx], nouns[idx]))
             opt.zero_grad()
             loss.backward()

@@ -38,25 +38,28 @@ NOISE_SNR_DB = (None, 20, 10)                 # clean, and pink noise at these s
 PHRASINGS = ('{verb} the {noun}', 'please {verb} the {noun}', '{verb} {noun}')
 
 
-def spoken_commands(group: str, seed: int = 0):
-    """Each 9x9 command once per noise level, in a voice, rate and phrasing drawn for it from ``group``:
-    dicts of text, verb, noun, voice, rate and snr (None: clean)."""
+def spoken_commands(group: str, seed: int = 0, accent: str | None = None):
+    """Each 9x9 command once per noise level, in a voice, rate and phrasing drawn for it from ``group`` (with
+    ``accent``: the group's variants of that accent only): dicts of text, verb, noun, voice, rate and snr (None:
+    clean)."""
     from . import dictionary
     d = dictionary.load('9x9')
     rng = np.random.default_rng([seed, list(VOICE_GROUPS).index(group)])
     for snr in NOISE_SNR_DB:
         for verb, noun in itertools.product(d.verbs, d.nouns):
-            voice = draw_voice(group, rng)
+            voice = draw_voice(group, rng, accent)
             text = PHRASINGS[rng.integers(len(PHRASINGS))].format(verb=verb, noun=noun)
             yield dict(text=text, verb=verb, noun=noun, voice=voice, rate=int(RATES[rng.integers(len(RATES))]),
                        snr=snr)
 
 
-def draw_voice(group: str, rng: np.random.Generator) -> str:
-    """An espeak-ng voice of ``group``: one of its accents with one of its variants ('' : the accent's own)."""
+def draw_voice(group: str, rng: np.random.Generator, accent: str | None = None) -> str:
+    """An espeak-ng voice of ``group``: one of its accents (or ``accent``) with one of its variants ('' : the
+    accent's own)."""
     accents, variants = VOICE_GROUPS[group]
     variant = variants[rng.integers(len(variants))]
-    return accents[rng.integers(len(accents))] + (f'+{variant}' if variant else '')
+    drawn = accents[rng.integers(len(accents))]       # drawn all the same, so that the rest of the draw stays
+    return (accent or drawn) + (f'+{variant}' if variant else '')
 
 
 def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: float = 0.3) -> np.ndarray:
