@@ -81,6 +81,32 @@ def test_a_listener_can_be_trained_without_an_accent_and_measured_on_it(capsys):
 
 
 @needs_espeak
+def test_an_accent_shifts_vowels_but_never_into_another_word_the_training_says():
+    from mtrnn_lang.language import voices
+    d = dictionary.load('9x9')
+    said = list(command_net.training_utterances(d, 300, seed=2))
+    texts = command_net.accented(d, said, 0.5, seed=2)
+    moved = [(u, t) for u, t in zip(said, texts) if t != u['text']]
+    assert 0.35 < len(moved) / len(said) < 0.65 and all(t.startswith('[[') for _, t in moved)
+    assert texts == command_net.accented(d, said, 0.5, seed=2)             # the same every run
+    # A moved word never sounds as a word of the vocabulary it is not ("cup" as "cop", "pull" as "pool").
+    words = sorted({w for p in (*d.vocabulary(), *command_net.OTHER_VERBS, *command_net.OTHER_NOUNS)
+                    for w in p.split()})
+    changed = 0
+    for accent in VOICE_GROUPS['tuning'][0]:
+        sounds = {''.join(ph[0]).replace("'", '').replace(',', ''): w
+                  for w, ph in zip(words, voices.phonemes(words, accent))}
+        mine = [(u, t) for u, t in moved if u['voice'].startswith(accent + '+') or u['voice'] == accent]
+        for (u, t), ph in zip(mine, voices.phonemes([u['text'] for u, _ in mine], accent)):
+            for word, was in zip(t[2:-2].split(), ph):
+                plain, before = (x.replace("'", '').replace(',', '') for x in (word, ''.join(was)))
+                if plain != before:
+                    changed += 1
+                    assert sounds.get(plain) in (None, sounds.get(before)), (u['text'], t)
+    assert changed > 50
+
+
+@needs_espeak
 def test_a_small_listener_learns_and_comes_back_from_its_file_exactly(tmp_path):
     d = dictionary.load('9x9')
     config = command_net.ListenerConfig(utterances=48, epochs=40, batch=16, channels=32, hidden=24, lr=1e-2,

@@ -36,6 +36,9 @@ def add_arguments(parser):
                              "speaker's vocal tract; default: %(default)s)")
     parser.add_argument('--stretch', type=float, default=c.stretch,
                         help="and its duration by up to 1 +- this (default: %(default)s)")
+    parser.add_argument('--vowel-shift', type=float, default=c.vowel_shift,
+                        help='share of the utterances said with some vowels moved to a neighbour, as another accent '
+                             'would say them (default: %(default)s)')
     parser.add_argument('--leave-out-accent', action='append', default=[], metavar='ACCENT',
                         choices=VOICE_GROUPS['tuning'][0],
                         help='never hear this tuning accent (repeatable), to measure on it how the listener '
@@ -64,7 +67,8 @@ def run(args) -> int:
             return 2
         args.out = command_net.SHIPPED
     config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed,
-                                        warp=args.warp, stretch=args.stretch, leave_out=args.leave_out_accent)
+                                        warp=args.warp, stretch=args.stretch, vowel_shift=args.vowel_shift,
+                                        leave_out=args.leave_out_accent)
     result = command_net.train(d, args.out, config, progress=sys.stderr.isatty())
     print(f'{args.out}: trained on {config.utterances} utterances for {config.epochs} epochs in '
           f'{result["seconds"] / 60:.1f} min (loss {result["log"][-1]["loss"]:.3f}); '

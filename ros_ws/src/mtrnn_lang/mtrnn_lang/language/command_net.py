@@ -63,6 +63,7 @@ class ListenerConfig:
     seed: int = 0
     warp: float = 0.0            # each utterance's frequencies scaled by up to 1 +- warp (a vocal tract's length)
     stretch: float = 0.0         # and its duration by up to 1 +- stretch, anew each epoch (``warped``)
+    vowel_shift: float = 0.0     # share of utterances said with some vowels moved, as in another accent
     leave_out: list[str] = field(default_factory=list)   # tuning accents it never hears (``training_voices``)
     verbs: list[str] = field(default_factory=list)   # the dictionary's words, then OTHER (set by ``train``)
     nouns: list[str] = field(default_factory=list)
@@ -250,7 +251,31 @@ def training_utterances(d: Dictionary, count: int, seed: int, other_share: float
                    pitch=int(rng.integers(20, 80)), snr=pick((None, None, 30, 20, 15, 10, 5)))
 
 
-def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, leave_out=()):
+def accented(d: Dictionary, said: list[dict], share: float, seed: int) -> list[str]:
+    """What to say for each of ``said``: its text, or for a share ``share`` of them its phonemes with some vowels
+    moved (``voices.shifted``), as another accent would say them; a moved word that would sound as another word
+    the training says (``cup`` as ``cop``) keeps its own vowels."""
+    from .speech import SPOKEN_FILLERS
+    from .voices import phonemes, shifted, spoken
+    words = sorted({w for phrase in (*d.vocabulary(), *OTHER_VERBS, *OTHER_NOUNS, *OTHER_WORDS,
+                                     *(f for fillers in SPOKEN_FILLERS.values() for f in fillers))
+                    for w in phrase.split()})
+    out = [u['text'] for u in said]
+    for accent in sorted({u['voice'].partition('+')[0] for u in said}):
+        def plain(word):
+            return tuple(p.lstrip("',") for p in word)
+        sounds = {plain(ph[0]) for ph in phonemes(words, accent)}
+        mine = [i for i, u in enumerate(said) if u['voice'].partition('+')[0] == accent
+                and np.random.default_rng([seed, 17, i]).random() < share]
+        for i, ph in zip(mine, phonemes([said[i]['text'] for i in mine], accent)):
+            moved = shifted(ph, np.random.default_rng([seed, 19, i]))
+            out[i] = spoken([new if plain(new) == plain(old) or plain(new) not in sounds else old
+                             for old, new in zip(ph, moved)])
+    return out
+
+
+def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, leave_out=(),
+                 vowel_shift: float = 0.0):
     """The features and class indices of ``training_utterances``: (list of arrays, verb tensor, noun tensor)."""
     from tqdm import tqdm
 
@@ -259,9 +284,11 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, le
     verbs, nouns = classes(d)
     feats, v, n = [], [], []
     said = list(training_utterances(d, count, seed, leave_out=leave_out))
-    for i, u in enumerate(tqdm(said, desc='speaking', unit='utterance', disable=not progress, dynamic_ncols=True)):
+    texts = accented(d, said, vowel_shift, seed) if vowel_shift else [u['text'] for u in said]
+    for i, (u, text) in enumerate(tqdm(list(zip(said, texts)), desc='speaking', unit='utterance',
+                                       disable=not progress, dynamic_ncols=True)):
         # Noise and room of their own: the bench's and the tuning's utterances draw their noise from seeds 0 on.
-        audio = in_noise(to_model_audio(*speak(u['text'], u['voice'], u['rate'], u['pitch'])), u['snr'],
+        audio = in_noise(to_model_audio(*speak(text, u['voice'], u['rate'], u['pitch'])), u['snr'],
                          seed=NOISE_SEEDS + seed * 1_000_003 + i,
                          pad_s=float(np.random.default_rng([seed, 13, i]).uniform(0.05, 0.5)))
         feats.append(log_mel(audio))
@@ -327,7 +354,8 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
     torch.manual_seed(config.seed)
     rng = torch.Generator().manual_seed(config.seed)
     start = time.time()
-    feats, verbs, nouns = data or training_set(d, config.utterances, config.seed, progress, config.leave_out)
+    feats, verbs, nouns = data or training_set(d, config.utterances, config.seed, progress, config.leave_out,
+                                                config.vowel_shift)
     net = CommandNet(config)
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=1e-2)
     steps = config.epochs * math.ceil(len(feats) / config.batch)

@@ -84,6 +84,51 @@ def speak(text: str, voice: str = 'en-us', speed: int = 160, pitch: int = 50) ->
     return np.frombuffer(wav[44:len(wav) // 2 * 2], '<i2'), rate
 
 
+# Vowels an accent may say in place of another (espeak-ng's English phoneme names): the near ones on the
+# vowel chart, as English accents differ (STRUT said as FOOT, TRAP as BATH, FLEECE shortened, ...).
+VOWEL_SHIFTS = {
+    'V': ('U', '@', '0', 'a'), 'U': ('u:', 'V'), 'u:': ('U', 'ju:'), 'a': ('E', 'A:', 'aa'), 'aa': ('a', 'A:'),
+    'A:': ('a', '0', 'A@'), 'A@': ('A:', 'a'), '0': ('O:', 'A:', 'V'), 'O:': ('0', 'oU', 'O@'),
+    'oU': ('O:', '@U', 'o@'), 'i:': ('I', 'i@'), 'I': ('i:', 'E', '@'), 'E': ('a', 'I', 'eI'), 'eI': ('E', 'aI'),
+    'aI': ('OI', 'eI', 'A:'), 'OI': ('aI', 'O:'), '3': ('3:', '@', 'a#'), '3:': ('3', 'O:'), '@': ('V', 'a#', 'I2'),
+}
+
+
+def phonemes(texts: list[str], voice: str = 'en-us') -> list[list[list[str]]]:
+    """espeak-ng's phonemes of each text in ``voice``'s accent: per text, per word, its phoneme names (a stress
+    mark ' or , before a stressed vowel), from one run of espeak-ng for them all."""
+    if shutil.which('espeak-ng') is None:
+        raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
+    out = subprocess.run(['espeak-ng', '-v', voice, '-x', '-q', '--sep= '], input='\n\n'.join(texts) + '\n',
+                         check=True, capture_output=True, text=True).stdout
+    lines = [line for line in out.splitlines() if line.strip()]
+    if len(lines) != len(texts):     # a text espeak-ng split in two: one run for each
+        return [phonemes([t], voice)[0] for t in texts] if len(texts) > 1 else [
+            [w.split() for line in lines for w in line.strip().split('  ')]]
+    return [[w.split() for w in line.strip().split('  ')] for line in lines]
+
+
+def shifted(words: list[list[str]], rng: np.random.Generator, share: float = 0.3) -> list[list[str]]:
+    """``words``' phonemes with each vowel of VOWEL_SHIFTS changed, with probability ``share``, to one of its
+    neighbours (stress kept): the same words in another accent."""
+    out = []
+    for word in words:
+        new = []
+        for p in word:
+            stress, vowel = (p[0], p[1:]) if p[:1] in ("'", ',') else ('', p)
+            if vowel in VOWEL_SHIFTS and rng.random() < share:
+                others = VOWEL_SHIFTS[vowel]
+                p = stress + others[rng.integers(len(others))]
+            new.append(p)
+        out.append(new)
+    return out
+
+
+def spoken(words: list[list[str]]) -> str:
+    """Phonemes as espeak-ng's input ([[...]]): what ``speak`` says as they are."""
+    return '[[' + ' '.join(''.join(w) for w in words) + ']]'
+
+
 def espeak_version() -> str:
     """espeak-ng's version line ('' when it is not installed): what the synthetic voices depend on."""
     if shutil.which('espeak-ng') is None:
