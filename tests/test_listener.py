@@ -113,6 +113,7 @@ def test_a_small_listener_learns_and_comes_back_from_its_file_exactly(tmp_path):
                                         warp=0.1, stretch=0.1)
     result = command_net.train(d, tmp_path / 'listener.pt', config, progress=False)
     losses = [e['loss'] for e in result['log']]
+    assert {e['utterances'] for e in result['log']} == {48}          # every epoch hears every utterance
     assert losses[-1] < losses[0] - 0.5, losses                    # it fits what it hears
     assert not (tmp_path / 'listener.pt.tmp').exists()
     listener = command_net.Listener(tmp_path / 'listener.pt')

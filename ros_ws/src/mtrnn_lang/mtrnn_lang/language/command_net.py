@@ -360,7 +360,7 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=1e-2)
     steps = config.epochs * math.ceil(len(feats) / config.batch)
     schedule = torch.optim.lr_scheduler.OneCycleLR(opt, config.lr, total_steps=steps, pct_start=0.1)
-    lengths = np.array([len(f) for f in feats], np.float64)
+    sizes = np.array([len(f) for f in feats], np.float64)
     jitter = np.random.default_rng(config.seed)
     log = []
     bar = tqdm(total=steps, desc='training', unit='batch', disable=not progress, dynamic_ncols=True)
@@ -368,9 +368,9 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
         net.train()
         # Batches of similar length (padding wastes little), drawn anew each epoch: sorted by length give or
         # take 0.2 s, then shuffled.
-        order = np.argsort(lengths + jitter.uniform(0, 20, len(lengths)))
+        order = np.argsort(sizes + jitter.uniform(0, 20, len(sizes)))
         chunks = [order[i:i + config.batch] for i in range(0, len(order), config.batch)]
-        total = 0.0
+        total, heard = 0.0, 0
         for k in torch.randperm(len(chunks), generator=rng).tolist():
             idx = chunks[k]
             if config.warp or config.stretch:
@@ -386,8 +386,9 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
             opt.step()
             schedule.step()
             total += loss.item() * len(idx)
+            heard += len(idx)
             bar.update()
-        log.append(dict(epoch=epoch + 1, loss=total / len(feats), seconds=time.time() - start))
+        log.append(dict(epoch=epoch + 1, loss=total / heard, utterances=heard, seconds=time.time() - start))
         bar.set_postfix(loss=f'{log[-1]["loss"]:.3f}')
     bar.close()
     save(net, out, log)
