@@ -6,7 +6,11 @@ with an 'other' class) learns from --utterances commands spoken by espeak-ng in
 the tuning accents with every voice variant that neither the validation nor the
 bench's unseen voices use, at 120-234 words/min, pitches 20-79, clean and in pink
 noise at 30 to 5 dB SNR; a share of them has a word the dictionary lacks in place
-of the verb or the noun, or is no command at all. Without --out it writes the
+of the verb or the noun, or is no command at all; with --vowel-shift, a share
+is said with some vowels moved, as another accent would say them. To see how a
+recipe copes with an accent it never heard, train with --leave-out-accent ACCENT
+and measure with `mtrnn-lang listen --voices validation --accent ACCENT
+--listener FILE`. Without --out it writes the
 network the recogniser uses by default (mtrnn_lang/data/listener.pt, which the
 project ships); `mtrnn-lang listen --listener FILE` and the speech node's
 ``listener`` parameter take another. About 35 minutes on one core (34 here, speaking

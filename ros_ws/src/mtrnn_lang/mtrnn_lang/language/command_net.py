@@ -63,7 +63,7 @@ class ListenerConfig:
     seed: int = 0
     warp: float = 0.0            # each utterance's frequencies scaled by up to 1 +- warp (a vocal tract's length)
     stretch: float = 0.0         # and its duration by up to 1 +- stretch, anew each epoch (``warped``)
-    vowel_shift: float = 0.0     # share of utterances said with some vowels moved, as in another accent
+    vowel_shift: float = 0.5     # share of utterances said with some vowels moved, as in another accent
     leave_out: list[str] = field(default_factory=list)   # tuning accents it never hears (``training_voices``)
     verbs: list[str] = field(default_factory=list)   # the dictionary's words, then OTHER (set by ``train``)
     nouns: list[str] = field(default_factory=list)
