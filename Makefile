@@ -18,7 +18,7 @@ speech-model: $(STAMP) audio-tools
 	  else echo 'warning: no espeak-ng, so no adapted speech model (--acoustic bundled still works)'; fi
 
 # The speech recogniser's listener network (which verb and noun were said), trained on commands spoken by
-# espeak-ng (about 35 minutes on one core). The project ships it (mtrnn_lang/data/listener.pt); this rebuilds it.
+# espeak-ng (about 40 minutes on one core). The project ships it (mtrnn_lang/data/listener.pt); this rebuilds it.
 listener: $(STAMP) audio-tools
 	$(BIN)/mtrnn-lang train-listener --threads 1
 

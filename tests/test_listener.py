@@ -1,5 +1,6 @@
 """The listener network (language/command_net.py): its features, its training data, a small training, the
 shipped network inside the recogniser, and what happens with a dictionary it does not know."""
+import itertools
 import shutil
 
 import numpy as np
@@ -140,11 +141,21 @@ def test_a_small_listener_learns_and_comes_back_from_its_file_exactly(tmp_path):
 def test_the_shipped_listener_hears_voices_it_never_learnt_from_and_refuses_words_it_lacks():
     recognizer = speech.Recognizer(dictionary.load('9x9'))
     assert recognizer.listener_name == 'net' and recognizer.listener.path == command_net.SHIPPED
-    for text, voice, rate in (('grasp the spiky', 'en-gb-x-rp+m4', 150), ('pull the hammer', 'en-029+f5', 190),
-                              ('please point the cubes', 'en-us+klatt2', 170)):
-        result = recognizer.recognise(speech.to_model_audio(*speak(text, voice, rate)))
-        assert result.accepted and result.text == text.removeprefix('please '), result.reason
-        assert min(result.verb_posterior, result.noun_posterior) >= recognizer.min_posterior
+    from mtrnn_lang.bench.speech import judged
+    from mtrnn_lang.language.command_parser import CommandParser
+    from mtrnn_lang.language.voices import in_noise, spoken_commands
+    parser = CommandParser(recognizer.dictionary)
+    exact, wrong = 0, []
+    for c in itertools.islice(spoken_commands('validation'), 18):         # clean, in 18 validation voices
+        result = recognizer.recognise(in_noise(speech.to_model_audio(*speak(c['text'], c['voice'], c['rate'])),
+                                               None))                # in a room: 0.3 s of silence either side
+        if result.accepted:
+            assert min(result.verb_posterior, result.noun_posterior) >= recognizer.min_posterior
+            if judged(parser, result.text, c['verb'], c['noun']) == 'exact':
+                exact += 1
+            else:
+                wrong.append((c['text'], c['voice'], result.text))
+    assert exact >= 16 and not wrong, (exact, wrong)      # it may refuse one or two ("say it again"), never mishear
     result = recognizer.recognise(speech.to_model_audio(*speak('push the chair', 'en-us+m6', 160)))
     assert not result.accepted and 'noun' in result.reason, result.reason
 

@@ -13,8 +13,8 @@ and measure with `mtrnn-lang listen --voices validation --accent ACCENT
 --listener FILE`. Without --out it writes the
 network the recogniser uses by default (mtrnn_lang/data/listener.pt, which the
 project ships); `mtrnn-lang listen --listener FILE` and the speech node's
-``listener`` parameter take another. About 35 minutes on one core (34 here, speaking
-and training, with two other trainings on the machine's two cores).
+``listener`` parameter take another. About 40 minutes on one core (41 here, speaking
+and training, beside another training and the tests on the machine's two cores).
 """
 from __future__ import annotations
 
