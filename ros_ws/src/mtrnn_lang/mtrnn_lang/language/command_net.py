@@ -6,6 +6,7 @@ espeak-ng in many voices, rates, pitches and noise levels (``training_utterances
 word the dictionary lacks and sentences that are no command, which it learns to call 'other'. The
 recogniser (``speech.Recognizer``, ``listener='net'``) keeps pocketsphinx's checks that there is speech and
 that it sounds like a command, and takes the verb and the noun, with their posteriors, from this network.
+Half the training's utterances are said with some vowels moved (``accented``), as other accents say them.
 
 Plain logic, no ROS. ``mtrnn-lang train-listener`` trains one; the project ships one (``SHIPPED``).
 """
@@ -72,10 +73,16 @@ class ListenerConfig:
 
 # ---------------------------------------------------------------------------- features
 
-def _mel_filters() -> np.ndarray:
+def _mel_edges() -> np.ndarray:
+    """Hz: the bands' lower edges, then their centres and upper edges (each band's centre is the next one's
+    lower edge), evenly spaced in mel from 60 to 7600 Hz."""
     def mel(f):
         return 2595 * np.log10(1 + f / 700)
-    edges = 700 * (10 ** (np.linspace(mel(60), mel(7600), N_MELS + 2) / 2595) - 1)
+    return 700 * (10 ** (np.linspace(mel(60), mel(7600), N_MELS + 2) / 2595) - 1)
+
+
+def _mel_filters() -> np.ndarray:
+    edges = _mel_edges()
     bins = np.fft.rfftfreq(N_FFT, 1 / RATE)
     lo, mid, hi = edges[:-2, None], edges[1:-1, None], edges[2:, None]
     return np.maximum(0, np.minimum((bins - lo) / (mid - lo), (hi - bins) / (hi - mid))).astype(np.float32)
@@ -299,13 +306,7 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, le
 
 # ---------------------------------------------------------------------------- training
 
-def _mel_centres() -> np.ndarray:
-    def mel(f):
-        return 2595 * np.log10(1 + f / 700)
-    return 700 * (10 ** (np.linspace(mel(60), mel(7600), N_MELS + 2)[1:-1] / 2595) - 1)
-
-
-MEL_CENTRES = _mel_centres()       # Hz, the bands' centres
+MEL_CENTRES = _mel_edges()[1:-1]       # Hz, the bands' centres
 
 
 def warped(feats: np.ndarray, freq: float, time: float) -> np.ndarray:
