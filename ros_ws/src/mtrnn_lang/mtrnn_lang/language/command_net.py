@@ -267,10 +267,10 @@ def accented(d: Dictionary, said: list[dict], share: float, seed: int) -> list[s
     words = sorted({w for phrase in (*d.vocabulary(), *OTHER_VERBS, *OTHER_NOUNS, *OTHER_WORDS,
                                      *(f for fillers in SPOKEN_FILLERS.values() for f in fillers))
                     for w in phrase.split()})
+    def plain(word):          # a word's phonemes without stress marks
+        return tuple(p.lstrip("',") for p in word)
     out = [u['text'] for u in said]
     for accent in sorted({u['voice'].partition('+')[0] for u in said}):
-        def plain(word):
-            return tuple(p.lstrip("',") for p in word)
         sounds = {plain(ph[0]) for ph in phonemes(words, accent)}
         mine = [i for i, u in enumerate(said) if u['voice'].partition('+')[0] == accent
                 and np.random.default_rng([seed, 17, i]).random() < share]

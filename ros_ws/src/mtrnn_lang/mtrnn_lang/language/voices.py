@@ -72,11 +72,15 @@ def in_noise(samples: np.ndarray, snr_db: float | None, seed: int = 0, pad_s: fl
     return np.clip(np.round(x), -32768, 32767).astype(np.int16)
 
 
+def _need_espeak() -> None:
+    if shutil.which('espeak-ng') is None:
+        raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
+
+
 def speak(text: str, voice: str = 'en-us', speed: int = 160, pitch: int = 50) -> tuple[np.ndarray, int]:
     """espeak-ng's rendering of ``text`` at ``speed`` words per minute and ``pitch`` (0-99, espeak-ng's
     default 50): (int16 samples, rate)."""
-    if shutil.which('espeak-ng') is None:
-        raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
+    _need_espeak()
     wav = subprocess.run(['espeak-ng', '-v', voice, '-s', str(speed), '-p', str(pitch), '--stdout', text],
                          check=True, capture_output=True).stdout
     # --stdout writes a header with an open-ended length; the data follow the 44-byte header.
@@ -97,15 +101,15 @@ VOWEL_SHIFTS = {
 def phonemes(texts: list[str], voice: str = 'en-us') -> list[list[list[str]]]:
     """espeak-ng's phonemes of each text in ``voice``'s accent: per text, per word, its phoneme names (a stress
     mark ' or , before a stressed vowel), from one run of espeak-ng for them all."""
-    if shutil.which('espeak-ng') is None:
-        raise RuntimeError('espeak-ng is not installed; `make setup` installs it as root (apt-get install espeak-ng)')
+    _need_espeak()
     out = subprocess.run(['espeak-ng', '-v', voice, '-x', '-q', '--sep= '], input='\n\n'.join(texts) + '\n',
                          check=True, capture_output=True, text=True).stdout
-    lines = [line for line in out.splitlines() if line.strip()]
-    if len(lines) != len(texts):     # a text espeak-ng split in two: one run for each
-        return [phonemes([t], voice)[0] for t in texts] if len(texts) > 1 else [
-            [w.split() for line in lines for w in line.strip().split('  ')]]
-    return [[w.split() for w in line.strip().split('  ')] for line in lines]
+    lines = [line.strip() for line in out.splitlines() if line.strip()]
+    if len(texts) > 1 and len(lines) != len(texts):     # a text espeak-ng split in two: one run for each
+        return [phonemes([t], voice)[0] for t in texts]
+    if len(texts) == 1:
+        lines = ['  '.join(lines)]
+    return [[w.split() for w in line.split('  ')] for line in lines]
 
 
 def shifted(words: list[list[str]], rng: np.random.Generator, share: float = 0.3) -> list[list[str]]:
