@@ -232,3 +232,32 @@ def test_the_voice_bench_counts_a_right_command_that_the_recogniser_rejected_as_
     assert normal == {'exact': 2, 'wrong': 0, 'rejected': 1, 'best_right': 2, 'total': 3}
     never_sure = speech.Recognizer(recognizer.dictionary, min_posterior=1.01)
     assert tally(heard_commands(never_sure, parser, said))['all'] == {**normal, 'exact': 0, 'rejected': 3}
+
+
+@needs_espeak
+def test_a_posterior_sweep_counts_what_a_recogniser_that_needs_that_posterior_counts(recognizer):
+    """`listen --voices GROUP --sweep P...` recognises once, at the least of the posteriors, and counts the
+    others from the utterances' posteriors: at each it must count what a recogniser needing it counts."""
+    from mtrnn_lang.bench.speech import heard_commands, near_heard
+    from mtrnn_lang.cli.listen import swept_counts
+    parser = CommandParser(recognizer.dictionary)
+    said = [dict(text=text, verb=verb, noun=noun, voice=voice, rate=rate, snr=snr)
+            for text, verb, noun, voice, rate, snr in (
+                ('lift the ball', 'lift', 'ball', 'en-us', 160, None),
+                ('please slide left the cup', 'slide left', 'cup', 'en-gb-scotland+m4', 220, 10),
+                ('grasp car', 'grasp', 'car', 'en-029+klatt2', 130, 10),
+                ('touch the hammer', 'touch', 'hammer', 'en-gb-x-rp+f5', 205, 10))]
+    near = [dict(text='touch the bowl', voice='en-gb-scotland+f5', rate=160, snr=None),
+            dict(text='lift the cap', voice='en-gb-scotland+f5', rate=160, snr=None)]
+    lenient = speech.Recognizer(recognizer.dictionary, min_posterior=0.0)
+    results, near_accepted = heard_commands(lenient, parser, said), near_heard(lenient, near)
+    least = min(min(r['posteriors']) for r in results if r['outcome'] != 'rejected')
+    stricter = least + 1e-6                            # refuses at least the least sure utterance heard at 0
+    assert stricter < 1
+    row = swept_counts(results, near_accepted, [], [stricter, 0.0])[1]
+    strict = speech.Recognizer(recognizer.dictionary, min_posterior=stricter)
+    again = heard_commands(strict, parser, said)
+    assert row == {'posterior': stricter, 'exact': sum(r['outcome'] == 'exact' for r in again),
+                   'wrong': sum(r['outcome'] == 'wrong' for r in again), 'near': len(near_heard(strict, near)),
+                   'non_commands': 0}
+    assert row['exact'] + row['wrong'] < sum(r['outcome'] != 'rejected' for r in results)

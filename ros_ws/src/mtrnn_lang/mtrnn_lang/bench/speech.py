@@ -112,17 +112,23 @@ def counted(level: str, c: dict) -> str:
             f'best command right {c["best_right"]}')
 
 
-def near_heard(recognizer, commands) -> list[str]:
+def near_heard(recognizer, commands) -> list[dict]:
     """The near commands (``near_commands``), or other utterances that are no command, that ``recognizer``
-    accepted, each as "'TEXT' (VOICE, NOISE) -> HEARD"."""
+    accepted: each of ``commands`` with 'heard' (the command heard) and 'posterior' (the less sure of the verb's
+    and the noun's) added. ``said_as`` writes one as a line."""
     from ..language.speech import to_model_audio
     out = []
     for i, c in enumerate(commands):
         result = recognizer.recognise(in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'],
                                                seed=i))
         if result.accepted:
-            out.append(f'{c["text"]!r} ({c["voice"]}, {c["snr"] or "clean"}) -> {result.text!r}')
+            out.append({**c, 'heard': result.text, 'posterior': min(result.verb_posterior, result.noun_posterior)})
     return out
+
+
+def said_as(n: dict) -> str:
+    """One of ``near_heard``'s utterances: "'TEXT' (VOICE, NOISE) -> HEARD"."""
+    return f'{n["text"]!r} ({n["voice"]}, {n["snr"] or "clean"}) -> {n["heard"]!r}'
 
 
 def noise_clips(seconds: float = 2.0, seed: int = 0) -> dict[str, np.ndarray]:
@@ -198,7 +204,7 @@ def speech_figures() -> list[Figure]:
     for f in false:
         print(f'  false command {f}')
     for n in near:
-        print(f'  a word not in the dictionary, heard as a command: {n}')
+        print(f'  a word not in the dictionary, heard as a command: {said_as(n)}')
     every = unseen['all']
     where = (f'{every["total"]} utterances: the 81 commands, clean and in pink noise at 20 and 10 dB SNR, in '
              f'{len(accents) * len(variants)} espeak-ng voices no setting was chosen on (VOICE_GROUPS["unseen"])')

@@ -63,6 +63,10 @@ def add_arguments(parser):
                         help="with --voices: the group's voice variants in this one of its accents only (e.g. the "
                              "accent a listener was trained without: `mtrnn-lang train-listener "
                              "--leave-out-accent`)")
+    parser.add_argument('--sweep', type=float, nargs='+', default=None, metavar='P',
+                        help='with --voices: count at each of these least posteriors too, from one pass (it '
+                             'recognises at the least of them; what is accepted at a higher one is what has both '
+                             'posteriors at least that), for choosing --min-posterior')
     parser.add_argument('--json', type=Path, default=None, metavar='OUT.json',
                         help='with --voices: also write the counts and every utterance\'s outcome here')
 
@@ -86,8 +90,13 @@ def run(args) -> int:
     except (acoustic.AdaptationError, FileNotFoundError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
+    if args.sweep and not args.voices:
+        print('error: --sweep counts the voices of --voices GROUP; give a group', file=sys.stderr)
+        return 2
     if args.voices:
-        return _voices(recognizer, args.voices, args.json, args.accent)
+        if args.sweep:
+            recognizer.min_posterior = min(args.sweep)
+        return _voices(recognizer, args.voices, args.json, args.accent, args.sweep or ())
     if args.file is not None:
         try:
             results = [recognizer.recognise_file(args.file)]
@@ -107,11 +116,11 @@ def run(args) -> int:
     return _with_parser(args, results)
 
 
-def _voices(recognizer, group: str, out: Path | None, accent: str | None = None) -> int:
+def _voices(recognizer, group: str, out: Path | None, accent: str | None = None, sweep=()) -> int:
     import json
     import shutil
 
-    from ..bench.speech import counted, heard_commands, near_commands, near_heard, tally, tuning_non_commands
+    from ..bench.speech import counted, heard_commands, near_commands, near_heard, said_as, tally, tuning_non_commands
     from ..language.command_parser import CommandParser
     from ..language.voices import VOICE_GROUPS, spoken_commands
     if shutil.which('espeak-ng') is None:
@@ -132,18 +141,36 @@ def _voices(recognizer, group: str, out: Path | None, accent: str | None = None)
             print(f'  {r["outcome"]}: {r["text"]!r} ({r["voice"]}, {r["rate"]} wpm, {r["snr"] or "clean"}): '
                   f'{r["heard"]}')
     near = near_heard(recognizer, near_commands(group=group, accent=accent))
-    print(f'  near commands accepted: {len(near)}' + ''.join(f'\n    {n}' for n in near))
+    print(f'  near commands accepted: {len(near)}' + ''.join(f'\n    {said_as(n)}' for n in near))
     said = list(tuning_non_commands(group, accent=accent))
     non = near_heard(recognizer, said)
     print(f'  sentences that are no command accepted: {len(non)} of {len(said)}'
-          + ''.join(f'\n    {n}' for n in non))
+          + ''.join(f'\n    {said_as(n)}' for n in non))
+    swept = swept_counts(results, near, non, sweep)
+    for row in swept:
+        print(f'  least posterior {row["posterior"]:.2f}: exact {row["exact"]}/{len(results)}, wrong {row["wrong"]}, '
+              f'near commands accepted {row["near"]}, no command accepted {row["non_commands"]}')
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({'group': group, 'accent': accent, 'acoustic': str(recognizer.acoustic),
                                    'listener': recognizer.listener_name, 'counts': counts,
+                                   'min_posterior': recognizer.min_posterior, 'sweep': swept,
                                    'near_accepted': near, 'non_commands_accepted': non, 'utterances': results},
                                   indent=1) + '\n')
     return 0
+
+
+def swept_counts(results: list[dict], near: list[dict], non: list[dict], sweep) -> list[dict]:
+    """For each least posterior of ``sweep``, what a recogniser that needs it would have counted of the utterances
+    one at a lower least posterior heard (``heard_commands``' results, the near commands and the sentences that
+    are no command it accepted): exact, wrong, near and non_commands. An utterance's checks before the
+    posteriors do not depend on the least posterior, so it is accepted at p when both its posteriors reach p."""
+    def sure(posteriors, p):
+        return min(posteriors) >= p
+    return [{'posterior': p,
+             **{k: sum(r['outcome'] == k and sure(r['posteriors'], p) for r in results) for k in ('exact', 'wrong')},
+             'near': sum(n['posterior'] >= p for n in near), 'non_commands': sum(n['posterior'] >= p for n in non)}
+            for p in sorted(sweep)]
 
 
 def _heard(r) -> str:
