@@ -187,7 +187,9 @@ def test_train_listener_writes_a_network_that_listen_takes(tmp_path, capsys):
     assert train_listener.run(options(train_listener, dictionary='3x3', utterances=64, epochs=1)) == 2
     assert '--out' in capsys.readouterr().err                  # never over the shipped 9x9 listener
     assert train_listener.run(options(train_listener, out=out, utterances=64, epochs=1)) == 0
-    assert str(out) in capsys.readouterr().out and out.exists()
+    said = capsys.readouterr().out
+    assert str(out) in said and out.exists()
+    assert 'spoke 64 utterances' in said and 'epoch 1/1: loss' in said     # a log's lines, with no terminal
     wav = tmp_path / 'cmd.wav'
     import wave
     with wave.open(str(wav), 'wb') as w:

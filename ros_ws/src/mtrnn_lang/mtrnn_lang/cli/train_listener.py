@@ -73,7 +73,9 @@ def run(args) -> int:
     config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed,
                                         warp=args.warp, stretch=args.stretch, vowel_shift=args.vowel_shift,
                                         leave_out=args.leave_out_accent)
-    result = command_net.train(d, args.out, config, progress=sys.stderr.isatty())
+    # Bars on a terminal; in a log file (nohup, CI) a line per stage and epoch instead.
+    result = command_net.train(d, args.out, config,
+                               progress=True if sys.stderr.isatty() else lambda line: print(line, flush=True))
     print(f'{args.out}: trained on {config.utterances} utterances for {config.epochs} epochs in '
           f'{result["seconds"] / 60:.1f} min (loss {result["log"][-1]["loss"]:.3f}); '
           f'mtrnn-lang listen --listener {args.out}')

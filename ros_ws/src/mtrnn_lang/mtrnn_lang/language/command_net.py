@@ -283,7 +283,8 @@ def accented(d: Dictionary, said: list[dict], share: float, seed: int) -> list[s
 
 def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, leave_out=(),
                  vowel_shift: float = 0.0):
-    """The features and class indices of ``training_utterances``: (list of arrays, verb tensor, noun tensor)."""
+    """The features and class indices of ``training_utterances``: (list of arrays, verb tensor, noun tensor).
+    ``progress``: a bar (True), none (False), or a function given a line of text when they are spoken."""
     from tqdm import tqdm
 
     from .speech import to_model_audio
@@ -292,8 +293,9 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, le
     feats, v, n = [], [], []
     said = list(training_utterances(d, count, seed, leave_out=leave_out))
     texts = accented(d, said, vowel_shift, seed) if vowel_shift else [u['text'] for u in said]
+    start = time.time()
     for i, (u, text) in enumerate(tqdm(list(zip(said, texts)), desc='speaking', unit='utterance',
-                                       disable=not progress, dynamic_ncols=True)):
+                                       disable=progress is not True, dynamic_ncols=True)):
         # Noise and room of their own: the bench's and the tuning's utterances draw their noise from seeds 0 on.
         audio = in_noise(to_model_audio(*speak(text, u['voice'], u['rate'], u['pitch'])), u['snr'],
                          seed=NOISE_SEEDS + seed * 1_000_003 + i,
@@ -301,6 +303,8 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, le
         feats.append(log_mel(audio))
         v.append(verbs.index(u['verb']))
         n.append(nouns.index(u['noun']))
+    if callable(progress):
+        progress(f'spoke {count} utterances in {(time.time() - start) / 60:.1f} min')
     return feats, torch.tensor(v), torch.tensor(n)
 
 
@@ -347,7 +351,8 @@ def spec_augment(x: torch.Tensor, rng: torch.Generator) -> torch.Tensor:
 
 def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, progress: bool = True,
           data=None) -> dict:
-    """Train a listener on ``d``'s commands and save it (atomically) to ``out``; returns its log."""
+    """Train a listener on ``d``'s commands and save it (atomically) to ``out``; returns its log. ``progress``:
+    bars (True), nothing (False), or a function given a line of text per epoch (for a log file)."""
     from tqdm import tqdm
     config = config or ListenerConfig()
     config.verbs, config.nouns = classes(d)
@@ -364,7 +369,7 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
     sizes = np.array([len(f) for f in feats], np.float64)
     jitter = np.random.default_rng(config.seed)
     log = []
-    bar = tqdm(total=steps, desc='training', unit='batch', disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=steps, desc='training', unit='batch', disable=progress is not True, dynamic_ncols=True)
     for epoch in range(config.epochs):
         net.train()
         # Batches of similar length (padding wastes little), drawn anew each epoch: sorted by length give or
@@ -391,6 +396,9 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
             bar.update()
         log.append(dict(epoch=epoch + 1, loss=total / heard, utterances=heard, seconds=time.time() - start))
         bar.set_postfix(loss=f'{log[-1]["loss"]:.3f}')
+        if callable(progress):
+            progress(f'epoch {epoch + 1}/{config.epochs}: loss {log[-1]["loss"]:.3f} over {heard} utterances, '
+                     f'{log[-1]["seconds"] / 60:.1f} min')
     bar.close()
     save(net, out, log)
     return {'log': log, 'seconds': time.time() - start}
