@@ -32,11 +32,13 @@ NOISE_SEEDS = 1_000_000_000  # the training's noise seeds start here, far from t
 SHIPPED = Path(__file__).resolve().parent.parent / 'data' / 'listener.pt'
 
 # Words the training says in place of the verb or the noun, for the 'other' class. None of them is in the
-# bench's near commands (bench.speech.NEAR_COMMANDS) or its non-commands; some sound like a dictionary word.
+# bench's near commands (bench.speech.NEAR_COMMANDS) or its non-commands; some sound like a dictionary word, but
+# none the same as one in an accent: "pool" is gone, as Scottish English says "pull" and "pool" alike (a listener
+# that never heard en-gb-scotland refused 27 of its 42 refused validation commands there as "pool").
 OTHER_VERBS = ('kick', 'hold', 'shake', 'drag', 'press', 'squeeze', 'tap', 'wash', 'carry', 'stack', 'spin',
                'flip', 'roll', 'kiss', 'bite', 'hug', 'wave', 'pour', 'tilt', 'swing', 'poke', 'rub', 'clean',
                'draw', 'cut', 'tie', 'hide', 'find', 'take', 'give', 'put', 'get', 'place', 'catch', 'pat',
-               'nudge', 'lick', 'list', 'look at', 'rest', 'grace', 'rich', 'pool', 'bush', 'pinch', 'lock',
+               'nudge', 'lick', 'list', 'look at', 'rest', 'grace', 'rich', 'bush', 'pinch', 'lock',
                'slice', 'slip', 'stride', 'ride', 'teach', 'punch', 'lead', 'leave', 'rise')
 OTHER_NOUNS = ('plate', 'spoon', 'fork', 'knife', 'phone', 'shoe', 'sock', 'hat', 'lamp', 'clock', 'key',
                'ring', 'doll', 'duck', 'bear', 'train', 'truck', 'boat', 'plane', 'bike', 'apple', 'carrot',

@@ -87,10 +87,11 @@ ACCENT_VARIANTS = False
 # (`listen --voices validation [--accent en-gb-scotland --listener NET] --sweep 0.5 0.6 0.7 0.8 0.9`, the network
 # from `train-listener --leave-out-accent en-gb-scotland`). Exact / wrong / near commands accepted of 60, at 0.6,
 # 0.7, 0.8 and 0.9:
-#   validation voices, the shipped network:   240/0/10, 240/0/9, 237/0/9, 236/0/8 of 243;
-#   en-gb-scotland, a network that never heard it:  217/1/8, 214/0/7, 207/0/6, 201/0/5 of 243.
+#   validation voices, the shipped network:   241/0/11, 241/0/11, 240/0/9, 238/0/8 of 243;
+#   en-gb-scotland, a network that never heard it:  230/1/9, 223/1/8, 218/1/7, 201/0/4 of 243.
 # None of the 60 sentences that are no command (bench.speech.TUNING_NON_COMMANDS) was accepted at any of them.
-# 0.7, the least with no wrong command in either, was measured on the bench's unseen voices and not adopted: 225
+# For the networks before (whose 'other' words had "pool"), 0.7 was the least with no wrong command in either
+# (validation 240/0/9, en-gb-scotland 214/0/7); it was measured on the bench's unseen voices and not adopted: 225
 # exact against 220, but 11 near commands against 5 and one sentence that is no command ("where is the ball" as
 # "lift the ball"). A command performed that was never said is the failure that matters, and the choice counted
 # only wrong commands; this revert was made on the bench's figures.
