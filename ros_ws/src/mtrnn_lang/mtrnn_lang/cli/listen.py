@@ -165,10 +165,8 @@ def swept_counts(results: list[dict], near: list[dict], non: list[dict], sweep) 
     one at a lower least posterior heard (``heard_commands``' results, the near commands and the sentences that
     are no command it accepted): exact, wrong, near and non_commands. An utterance's checks before the
     posteriors do not depend on the least posterior, so it is accepted at p when both its posteriors reach p."""
-    def sure(posteriors, p):
-        return min(posteriors) >= p
     return [{'posterior': p,
-             **{k: sum(r['outcome'] == k and sure(r['posteriors'], p) for r in results) for k in ('exact', 'wrong')},
+             **{k: sum(r['outcome'] == k and min(r['posteriors']) >= p for r in results) for k in ('exact', 'wrong')},
              'near': sum(n['posterior'] >= p for n in near), 'non_commands': sum(n['posterior'] >= p for n in non)}
             for p in sorted(sweep)]
 
