@@ -67,17 +67,20 @@ def heard_commands(recognizer, parser, commands, progress: bool = False) -> list
     'heard' (the recogniser's reason) and 'best_right' (the best command the recogniser found, accepted or
     not, has the spoken verb and noun: what no confidence test can add to)."""
     from tqdm import tqdm
-
-    from ..language.speech import to_model_audio
     results = []
     for i, c in enumerate(tqdm(list(commands), unit='utterance', disable=not progress, dynamic_ncols=True)):
-        audio = in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=i)
-        result = recognizer.recognise(audio)
+        result = recognizer.recognise(said_audio(c, i))
         results.append({**c, 'outcome': outcome(parser, result, c['verb'], c['noun']), 'heard': result.reason,
                         'best_right': judged(parser, result.heard, c['verb'], c['noun']) == 'exact',
                         'best': result.heard, 'confidence': result.confidence,
                         'posteriors': [result.verb_posterior, result.noun_posterior]})
     return results
+
+
+def said_audio(c: dict, seed: int) -> np.ndarray:
+    """Utterance ``c`` (text, voice, rate, snr) spoken by espeak-ng, 16 kHz, in a room and its noise (``seed``)."""
+    from ..language.speech import to_model_audio
+    return in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'], seed=seed)
 
 
 def outcome(parser, result, verb: str, noun: str) -> str:
@@ -116,11 +119,9 @@ def near_heard(recognizer, commands) -> list[dict]:
     """The near commands (``near_commands``), or other utterances that are no command, that ``recognizer``
     accepted: each of ``commands`` with 'heard' (the command heard) and 'posterior' (the less sure of the verb's
     and the noun's) added. ``said_as`` writes one as a line."""
-    from ..language.speech import to_model_audio
     out = []
     for i, c in enumerate(commands):
-        result = recognizer.recognise(in_noise(to_model_audio(*speak(c['text'], c['voice'], c['rate'])), c['snr'],
-                                               seed=i))
+        result = recognizer.recognise(said_audio(c, i))
         if result.accepted:
             out.append({**c, 'heard': result.text, 'posterior': min(result.verb_posterior, result.noun_posterior)})
     return out

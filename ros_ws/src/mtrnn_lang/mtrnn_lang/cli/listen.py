@@ -82,20 +82,19 @@ def run(args) -> int:
         print(f'error: --accent takes one of the accents of --voices GROUP (tuning, validation and adaptation: '
               f'{", ".join(VOICE_GROUPS["tuning"][0])})', file=sys.stderr)
         return 2
-    try:
-        recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file),
-                                       args.threshold, args.min_posterior, args.acoustic or speech.DEFAULT_ACOUSTIC,
+    if args.sweep and not args.voices:
+        print('error: --sweep counts the voices of --voices GROUP; give a group', file=sys.stderr)
+        return 2
+    try:          # a sweep recognises at the least of its posteriors and counts the others from that pass
+        recognizer = speech.Recognizer(dictionary.load(args.dictionary, args.dictionary_file), args.threshold,
+                                       min(args.sweep) if args.sweep else args.min_posterior,
+                                       args.acoustic or speech.DEFAULT_ACOUSTIC,
                                        variants=args.accent_variants,
                                        listener=args.listener or speech.DEFAULT_LISTENER)
     except (acoustic.AdaptationError, FileNotFoundError, ValueError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    if args.sweep and not args.voices:
-        print('error: --sweep counts the voices of --voices GROUP; give a group', file=sys.stderr)
-        return 2
     if args.voices:
-        if args.sweep:
-            recognizer.min_posterior = min(args.sweep)
         return _voices(recognizer, args.voices, args.json, args.accent, args.sweep or ())
     if args.file is not None:
         try:
