@@ -108,6 +108,18 @@ def test_an_accent_shifts_vowels_but_never_into_another_word_the_training_says()
 
 
 @needs_espeak
+def test_vowel_move_sets_how_many_vowels_an_accented_utterance_moves():
+    d = dictionary.load('9x9')
+    said = list(command_net.training_utterances(d, 120, seed=3))
+    plain, few, many = (command_net.accented(d, said, 1.0, seed=3, move=m) for m in (0.0, 0.1, 0.6))
+    assert all(t.startswith('[[') for t in plain)                    # share 1: every one said as phonemes
+
+    def words_moved(texts):
+        return sum(a != b for t, p in zip(texts, plain) for a, b in zip(t[2:-2].split(), p[2:-2].split()))
+    assert 0 < words_moved(few) < words_moved(many) / 2
+
+
+@needs_espeak
 def test_a_small_listener_learns_and_comes_back_from_its_file_exactly(tmp_path):
     d = dictionary.load('9x9')
     config = command_net.ListenerConfig(utterances=48, epochs=40, batch=16, channels=32, hidden=24, lr=1e-2,

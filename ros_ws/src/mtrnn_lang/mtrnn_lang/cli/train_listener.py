@@ -43,6 +43,8 @@ def add_arguments(parser):
     parser.add_argument('--vowel-shift', type=float, default=c.vowel_shift,
                         help='share of the utterances said with some vowels moved to a neighbour, as another accent '
                              'would say them (default: %(default)s)')
+    parser.add_argument('--vowel-move', type=float, default=c.vowel_move,
+                        help="in those, each vowel's chance of moving (default: %(default)s)")
     parser.add_argument('--leave-out-accent', action='append', default=[], metavar='ACCENT',
                         choices=VOICE_GROUPS['tuning'][0],
                         help='never hear this tuning accent (repeatable), to measure on it how the listener '
@@ -72,6 +74,7 @@ def run(args) -> int:
         args.out = command_net.SHIPPED
     config = command_net.ListenerConfig(utterances=args.utterances, epochs=args.epochs, seed=args.seed,
                                         warp=args.warp, stretch=args.stretch, vowel_shift=args.vowel_shift,
+                                        vowel_move=args.vowel_move,
                                         leave_out=args.leave_out_accent)
     # Bars on a terminal; in a log file (nohup, CI) a line per stage and epoch instead.
     result = command_net.train(d, args.out, config,

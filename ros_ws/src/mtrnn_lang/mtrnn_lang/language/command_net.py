@@ -67,6 +67,7 @@ class ListenerConfig:
     warp: float = 0.0            # each utterance's frequencies scaled by up to 1 +- warp (a vocal tract's length)
     stretch: float = 0.0         # and its duration by up to 1 +- stretch, anew each epoch (``warped``)
     vowel_shift: float = 0.5     # share of utterances said with some vowels moved, as in another accent
+    vowel_move: float = 0.3      # and in them, each vowel's chance of moving (``voices.shifted``)
     leave_out: list[str] = field(default_factory=list)   # tuning accents it never hears (``training_voices``)
     verbs: list[str] = field(default_factory=list)   # the dictionary's words, then OTHER (set by ``train``)
     nouns: list[str] = field(default_factory=list)
@@ -260,10 +261,10 @@ def training_utterances(d: Dictionary, count: int, seed: int, other_share: float
                    pitch=int(rng.integers(20, 80)), snr=pick((None, None, 30, 20, 15, 10, 5)))
 
 
-def accented(d: Dictionary, said: list[dict], share: float, seed: int) -> list[str]:
-    """What to say for each of ``said``: its text, or for a share ``share`` of them its phonemes with some vowels
-    moved (``voices.shifted``), as another accent would say them; a moved word that would sound as another word
-    the training says (``cup`` as ``cop``) keeps its own vowels."""
+def accented(d: Dictionary, said: list[dict], share: float, seed: int, move: float = 0.3) -> list[str]:
+    """What to say for each of ``said``: its text, or for a share ``share`` of them its phonemes with each vowel
+    moved with probability ``move`` (``voices.shifted``), as another accent would say them; a moved word that
+    would sound as another word the training says (``cup`` as ``cop``) keeps its own vowels."""
     from .speech import SPOKEN_FILLERS
     from .voices import phonemes, shifted, spoken
     words = sorted({w for phrase in (*d.vocabulary(), *OTHER_VERBS, *OTHER_NOUNS, *OTHER_WORDS,
@@ -277,14 +278,14 @@ def accented(d: Dictionary, said: list[dict], share: float, seed: int) -> list[s
         mine = [i for i, u in enumerate(said) if u['voice'].partition('+')[0] == accent
                 and np.random.default_rng([seed, 17, i]).random() < share]
         for i, ph in zip(mine, phonemes([said[i]['text'] for i in mine], accent)):
-            moved = shifted(ph, np.random.default_rng([seed, 19, i]))
+            moved = shifted(ph, np.random.default_rng([seed, 19, i]), move)
             out[i] = spoken([new if plain(new) == plain(old) or plain(new) not in sounds else old
                              for old, new in zip(ph, moved)])
     return out
 
 
 def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, leave_out=(),
-                 vowel_shift: float = 0.0):
+                 vowel_shift: float = 0.0, vowel_move: float = 0.3):
     """The features and class indices of ``training_utterances``: (list of arrays, verb tensor, noun tensor).
     ``progress``: a bar (True), none (False), or a function given a line of text when they are spoken."""
     from tqdm import tqdm
@@ -294,7 +295,7 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, le
     verbs, nouns = classes(d)
     feats, v, n = [], [], []
     said = list(training_utterances(d, count, seed, leave_out=leave_out))
-    texts = accented(d, said, vowel_shift, seed) if vowel_shift else [u['text'] for u in said]
+    texts = accented(d, said, vowel_shift, seed, vowel_move) if vowel_shift else [u['text'] for u in said]
     start = time.time()
     for i, (u, text) in enumerate(tqdm(list(zip(said, texts)), desc='speaking', unit='utterance',
                                        disable=progress is not True, dynamic_ncols=True)):
@@ -363,7 +364,7 @@ def train(d: Dictionary, out: str | Path, config: ListenerConfig | None = None, 
     rng = torch.Generator().manual_seed(config.seed)
     start = time.time()
     feats, verbs, nouns = data or training_set(d, config.utterances, config.seed, progress, config.leave_out,
-                                                config.vowel_shift)
+                                                config.vowel_shift, config.vowel_move)
     net = CommandNet(config)
     opt = torch.optim.AdamW(net.parameters(), lr=config.lr, weight_decay=1e-2)
     steps = config.epochs * math.ceil(len(feats) / config.batch)
