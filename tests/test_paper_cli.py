@@ -77,9 +77,9 @@ def test_quick_paper_writes_every_table_and_resumes(demos, tmp_path):
     assert r.returncode == 0 and f'{EXPECTED_JOBS} already finished' in r.stdout, r.stdout[-3000:] + r.stderr[-3000:]
     summary = project.read_text()
     assert summary.startswith('intro\n') and summary.endswith('outro\n') and 'STALE' not in summary
-    assert 'From [the report](kept/README.md)' in summary and '13 of 13 trainings' in summary, summary
+    assert 'From [the report](kept/README.md)' in summary and '13 of 13 trainings finished)' in summary, summary
     for line in ('Generalisation, set1 held out', 'Input removal, 3x3 test 1', 'Input removal, 9x9 test 1',
-                 'Weight distances', 'The qualitative claims'):
+                 'Weight distances', 'The qualitative claims', 'The MTRNN beside baselines of its size'):
         assert line in summary, summary
     assert not list(kept.rglob('*.pt')) and not list(kept.rglob('*.npz'))
     tables = [x for x in (kept / 'README.md').read_text().splitlines() if x.startswith('|') or x.startswith('![')]

@@ -23,8 +23,9 @@ SUMMARY_BEGIN, SUMMARY_END = '<!-- mtrnn-lang paper: begin -->', '<!-- mtrnn-lan
 def summary(root: Path, plan: Plan, jobs: list[Job], results: dict, link: str) -> str:
     """A few lines for the project's README: what has reproduced so far and what has not, from the results."""
     by = {j.name: results.get(j.name) for j in jobs}
-    lines = [f'From [the report]({link}) (`make paper`; {sum(1 for r in by.values() if r)} of {len(jobs)} '
-             'trainings finished so far):', '']
+    done = sum(1 for r in by.values() if r)
+    lines = [f'From [the report]({link}) (`make paper`; {done} of {len(jobs)} trainings finished'
+             f'{" so far" if done < len(jobs) else ""}):', '']
     for ho in plan.sets:
         r = by.get(f'mtrnn_9x9_{ho}')
         if r:
@@ -32,6 +33,17 @@ def summary(root: Path, plan: Plan, jobs: list[Job], results: dict, link: str) -
             lines.append(f'- Generalisation, {ho} held out: closed-loop RMS {_f(r["held_out"]["all"])} on the held-out '
                          f'combinations against the paper\'s {PAPER_RMS[ho][0]:.4f} (trained: '
                          f'{_f(r["trained"]["all"])}); in physics {_pct(ok, n)} of the held-out actions achieved.')
+    rows = []
+    for ho in plan.sets:          # the baselines of the MTRNN's size beside it, where all of a set's have finished
+        nets = {kind: by.get(f'{kind}_9x9_{ho}') for kind in ('mtrnn', *paper.BASELINES)}
+        if all(nets.values()):
+            best = min(nets, key=lambda k: nets[k]['held_out']['all'])
+            rows.append(f'{ho}: ' + ', '.join(f'{k.upper() if k != "mtrnn" else "MTRNN"} {_f(r["held_out"]["all"])} '
+                                             f'({"/".join(map(str, _physics(r.get("physics", []))))})'
+                                             for k, r in nets.items()) + f', lowest {best.upper()}')
+    if rows:
+        lines.append('- The MTRNN beside baselines of its size, held-out RMS (actions achieved in physics): '
+                     + '; '.join(rows) + '.')
     for dataset in ('3x3', '9x9'):
         base = by.get(f'mtrnn_{dataset}_set1')
         removed = {w: by.get(f'no-{w}_{dataset}_set1') for w in paper.REMOVALS}
