@@ -44,7 +44,8 @@ def add_arguments(parser):
                         help='share of the utterances said with some vowels moved to a neighbour, as another accent '
                              'would say them (default: %(default)s)')
     parser.add_argument('--vowel-move', type=float, default=c.vowel_move,
-                        help="in those, each vowel's chance of moving (default: %(default)s)")
+                        help="in the utterances --vowel-shift picks, each vowel's chance of moving "
+                             "(default: %(default)s)")
     parser.add_argument('--leave-out-accent', action='append', default=[], metavar='ACCENT',
                         choices=VOICE_GROUPS['tuning'][0],
                         help='never hear this tuning accent (repeatable), to measure on it how the listener '

@@ -38,9 +38,9 @@ def summary(root: Path, plan: Plan, jobs: list[Job], results: dict, link: str) -
         nets = {kind: by.get(f'{kind}_9x9_{ho}') for kind in ('mtrnn', *paper.BASELINES)}
         if all(nets.values()):
             best = min(nets, key=lambda k: nets[k]['held_out']['all'])
-            rows.append(f'{ho}: ' + ', '.join(f'{k.upper() if k != "mtrnn" else "MTRNN"} {_f(r["held_out"]["all"])} '
-                                             f'({"/".join(map(str, _physics(r.get("physics", []))))})'
-                                             for k, r in nets.items()) + f', lowest {best.upper()}')
+            rows.append(f'{ho}: ' + ', '.join(f'{k.upper()} {_f(r["held_out"]["all"])} '
+                                             f'({_fraction(*_physics(r.get("physics", [])))})'
+                                             for k, r in nets.items()) + f', lowest: {best.upper()}')
     if rows:
         lines.append('- The MTRNN beside baselines of its size, held-out RMS (actions achieved in physics): '
                      + '; '.join(rows) + '.')
@@ -96,6 +96,10 @@ def _physics(outcomes) -> tuple[int, int]:
 
 def _pct(ok, n) -> str:
     return f'{ok}/{n} ({100 * ok / n:.0f}%)' if n else '–'
+
+
+def _fraction(ok, n) -> str:
+    return f'{ok}/{n}' if n else '–'
 
 
 def write_report(root: Path, plan: Plan, jobs: list[Job], results: dict, wall: dict,

@@ -23,6 +23,7 @@ from torch import nn
 
 from .dictionary import Dictionary
 from .speech import OTHER, RATE  # OTHER: the class of a word the dictionary lacks, or of no command at all
+from .voices import VOWEL_MOVE
 
 N_MELS = 40
 WINDOW = 400                 # 25 ms
@@ -67,7 +68,7 @@ class ListenerConfig:
     warp: float = 0.0            # each utterance's frequencies scaled by up to 1 +- warp (a vocal tract's length)
     stretch: float = 0.0         # and its duration by up to 1 +- stretch, anew each epoch (``warped``)
     vowel_shift: float = 0.5     # share of utterances said with some vowels moved, as in another accent
-    vowel_move: float = 0.3      # and in them, each vowel's chance of moving (``voices.shifted``)
+    vowel_move: float = VOWEL_MOVE   # and in them, each vowel's chance of moving (``voices.shifted``)
     leave_out: list[str] = field(default_factory=list)   # tuning accents it never hears (``training_voices``)
     verbs: list[str] = field(default_factory=list)   # the dictionary's words, then OTHER (set by ``train``)
     nouns: list[str] = field(default_factory=list)
@@ -261,7 +262,7 @@ def training_utterances(d: Dictionary, count: int, seed: int, other_share: float
                    pitch=int(rng.integers(20, 80)), snr=pick((None, None, 30, 20, 15, 10, 5)))
 
 
-def accented(d: Dictionary, said: list[dict], share: float, seed: int, move: float = 0.3) -> list[str]:
+def accented(d: Dictionary, said: list[dict], share: float, seed: int, move: float = VOWEL_MOVE) -> list[str]:
     """What to say for each of ``said``: its text, or for a share ``share`` of them its phonemes with each vowel
     moved with probability ``move`` (``voices.shifted``), as another accent would say them; a moved word that
     would sound as another word the training says (``cup`` as ``cop``) keeps its own vowels."""
@@ -285,7 +286,7 @@ def accented(d: Dictionary, said: list[dict], share: float, seed: int, move: flo
 
 
 def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, leave_out=(),
-                 vowel_shift: float = 0.0, vowel_move: float = 0.3):
+                 vowel_shift: float = 0.0, vowel_move: float = VOWEL_MOVE):
     """The features and class indices of ``training_utterances``: (list of arrays, verb tensor, noun tensor).
     ``progress``: a bar (True), none (False), or a function given a line of text when they are spoken."""
     from tqdm import tqdm

@@ -112,7 +112,10 @@ def phonemes(texts: list[str], voice: str = 'en-us') -> list[list[list[str]]]:
     return [[w.split() for w in line.split('  ')] for line in lines]
 
 
-def shifted(words: list[list[str]], rng: np.random.Generator, share: float = 0.3) -> list[list[str]]:
+VOWEL_MOVE = 0.3    # an accented utterance's chance of moving each of its vowels (``shifted``), unless told
+
+
+def shifted(words: list[list[str]], rng: np.random.Generator, share: float = VOWEL_MOVE) -> list[list[str]]:
     """``words``' phonemes with each vowel of VOWEL_SHIFTS changed, with probability ``share``, to one of its
     neighbours (stress kept): the same words in another accent."""
     out = []
