@@ -23,7 +23,7 @@ from torch import nn
 
 from .dictionary import Dictionary
 from .speech import OTHER, RATE  # OTHER: the class of a word the dictionary lacks, or of no command at all
-from .voices import VOWEL_MOVE
+from .voices import VARIANTS, VOICE_GROUPS, VOWEL_MOVE, in_noise, phonemes, shifted, speak, spoken
 
 N_MELS = 40
 WINDOW = 400                 # 25 ms
@@ -212,7 +212,6 @@ def known_phrases(d: Dictionary) -> dict[str, str]:
 def training_voices(leave_out=()) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """The accents and variants the listener learns from: the tuning accents but ``leave_out`` with every
     espeak-ng variant that neither the validation nor the unseen voices use (``voices.VOICE_GROUPS``)."""
-    from .voices import VARIANTS, VOICE_GROUPS
     held = {v for group in ('validation', 'unseen') for v in VOICE_GROUPS[group][1]}
     accents = tuple(a for a in VOICE_GROUPS['tuning'][0] if a not in leave_out)
     if not accents:
@@ -267,7 +266,6 @@ def accented(d: Dictionary, said: list[dict], share: float, seed: int, move: flo
     moved with probability ``move`` (``voices.shifted``), as another accent would say them; a moved word that
     would sound as another word the training says (``cup`` as ``cop``) keeps its own vowels."""
     from .speech import SPOKEN_FILLERS
-    from .voices import phonemes, shifted, spoken
     words = sorted({w for phrase in (*d.vocabulary(), *OTHER_VERBS, *OTHER_NOUNS, *OTHER_WORDS,
                                      *(f for fillers in SPOKEN_FILLERS.values() for f in fillers))
                     for w in phrase.split()})
@@ -292,7 +290,6 @@ def training_set(d: Dictionary, count: int, seed: int, progress: bool = True, le
     from tqdm import tqdm
 
     from .speech import to_model_audio
-    from .voices import in_noise, speak
     verbs, nouns = classes(d)
     feats, v, n = [], [], []
     said = list(training_utterances(d, count, seed, leave_out=leave_out))
