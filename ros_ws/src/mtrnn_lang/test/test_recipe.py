@@ -231,3 +231,28 @@ def test_a_network_whose_groups_are_not_its_codecs_is_refused(tmp_path):
     torch.save(state, tmp_path / 'other.pt')
     with pytest.raises(ValueError, match=r"IO groups \(2, 7, 9, 16\) are not its codec's \(9, 9, 16\)"):
         load_network(tmp_path / 'other.pt')
+
+
+def test_the_motor_code_comes_from_the_yaml_and_a_run_folder_of_another_code_is_refused(tmp_path):
+    from mtrnn_lang.learning.recipe import split_overrides
+    assert split_overrides({'motor_code': 'factorised'}) == ({}, {}, {'motor_code': 'factorised'})
+    with pytest.raises(ValueError, match=r"unknown fields \['motor_joint'\]"):
+        split_overrides({'motor_joint': {'cols': 8}})
+    prepare(tmp_path / 'joint', _steps(), NETWORK, TRAINING, codec_config=SMALL, log=None)
+    factorised = CodecConfig(**{**SMALL.__dict__, 'motor_code': 'factorised',
+                                'motor_joint': SomConfig(rows=1, cols=3, epochs=2)})
+    with pytest.raises(SplitMismatch, match='codes the motor joint; this run asks for factorised'):
+        prepare(tmp_path / 'joint', _steps(), NETWORK, TRAINING, codec_config=factorised, log=None)
+    # A softmax group per joint; the network trains on them and its checkpoint keeps the code.
+    run = prepare(tmp_path / 'factorised', _steps(), NETWORK, TRAINING, codec_config=factorised, log=None)
+    assert run.network.io_groups == run.codec.softmax_groups == (9, 9) + (3,) * 35
+    history = fit(run, tmp_path / 'factorised', progress=False, log=None)
+    assert len(history) == 2 and history[-1]['loss'] < history[0]['loss']
+    from mtrnn_lang.learning.checkpoint import CHECKPOINT, load_network
+    _, codec, _ = load_network(tmp_path / 'factorised' / CHECKPOINT)
+    assert codec.motor_code == 'factorised'
+    # Input noise drifts the joints on the one 2-D motor map: with a map per joint it says so.
+    noisy = prepare(tmp_path / 'noisy', _steps(), NETWORK, dict(TRAINING, input_noise=0.02),
+                    codec_config=factorised, log=None)
+    with pytest.raises(ValueError, match='input_noise codes its drift on the one 2-D motor map'):
+        fit(noisy, tmp_path / 'noisy', progress=False, log=None)

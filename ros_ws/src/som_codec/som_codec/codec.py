@@ -3,14 +3,14 @@
 language (verb, noun), vision (the 6 head joints: object location) and motor
 (torso and both arms, 35 joints) each have a map; a step's code is the
 concatenation of the three distributions (four with a factorised language map:
-the verb's and the noun's), the MTRNN's IO layer (a softmax per distribution,
-``softmax_groups``). The default sizes, 8x8 + 8x8 + 24x24 = 704 units, are the
-IO size of the paper's network.
+the verb's and the noun's; one per joint with a factorised motor map), the
+MTRNN's IO layer (a softmax per distribution, ``softmax_groups``). The default
+sizes, 8x8 + 8x8 + 24x24 = 704 units, are the IO size of the paper's network.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -34,13 +34,22 @@ class CodecConfig:
     # 'joint': one 2-D map of (verb, noun), as the paper; 'factorised': a 1-D map for the verb and one for
     # the noun, the language map's units shared between them, each with its own softmax (som.FactorisedSOM).
     language_code: str = 'joint'
+    # 'joint': one 2-D map of the 35 torso and arm joints, as the paper; 'factorised': a 1-D map per joint of
+    # motor_joint's units (16 each: 560 units against the paper's 576), each with its own softmax. On the
+    # 2-D map most directions of the 35-joint posture barely change the code (its Fisher information is
+    # the prototypes' spread under the code, large along the map's two axes only), so the KL loss hardly
+    # sees an error in them and an imperfect code decodes no closer than an RMS of 0.014 even where it
+    # holds the peak right; with a map per joint every joint's error is a loss of its own.
+    motor_code: str = 'joint'
+    motor_joint: SomConfig = _default(1, 16, 6, temperature=2.0)
 
     def __post_init__(self):
-        if self.language_code not in LANGUAGE_CODES:
-            raise ValueError(f'language_code must be one of {", ".join(LANGUAGE_CODES)}, not {self.language_code!r}')
+        for name in ('language_code', 'motor_code'):
+            if getattr(self, name) not in CODES:
+                raise ValueError(f'{name} must be one of {", ".join(CODES)}, not {getattr(self, name)!r}')
 
 
-LANGUAGE_CODES = ('joint', 'factorised')
+CODES = ('joint', 'factorised')   # how a modality's map codes: one map of all its values, or a 1-D map per value
 
 
 MODALITIES = tuple(layout.MODALITIES)   # ('language', 'vision', 'motor')
@@ -70,7 +79,16 @@ class Codec:
     @property
     def language_code(self) -> str:
         """'factorised' or 'joint' (CodecConfig.language_code): how this codec's language map codes."""
-        return 'factorised' if isinstance(self.soms['language'], FactorisedSOM) else 'joint'
+        return self.code('language')
+
+    @property
+    def motor_code(self) -> str:
+        """'factorised' or 'joint' (CodecConfig.motor_code): how this codec's motor map codes."""
+        return self.code('motor')
+
+    def code(self, modality: str) -> str:
+        """'factorised' (a 1-D map per value) or 'joint' (one map of them all): how ``modality``'s map codes."""
+        return 'factorised' if isinstance(self.soms[modality], FactorisedSOM) else 'joint'
 
     @classmethod
     def fit(cls, steps: np.ndarray, config: CodecConfig | None = None, log=print) -> 'Codec':
@@ -85,8 +103,11 @@ class Codec:
             elif len(data) > cfg.max_samples:
                 data = data[np.linspace(0, len(data) - 1, cfg.max_samples).astype(int)]
             t0 = time.perf_counter()
-            kind = FactorisedSOM if m == 'language' and cfg.language_code == 'factorised' else SOM
-            soms[m] = kind.fit(data, getattr(cfg, m))
+            if m == 'motor' and cfg.motor_code == 'factorised':   # a 1-D map of motor_joint's units per joint
+                soms[m] = FactorisedSOM.fit(data, replace(cfg.motor_joint, rows=data.shape[1]))
+            else:
+                kind = FactorisedSOM if m == 'language' and cfg.language_code == 'factorised' else SOM
+                soms[m] = kind.fit(data, getattr(cfg, m))
             if log:
                 s = soms[m]
                 log(f'  {m:8s} SOM {s.shape} on {len(data)} {"combinations" if m == "language" else "samples"}: '

@@ -307,7 +307,8 @@ class FactorisedSOM(_Map):
 
     @property
     def shape(self) -> str:
-        return ' + '.join(s.shape for s in self.parts)
+        shapes = [s.shape for s in self.parts]
+        return f'{len(shapes)} x {shapes[0]}' if len(shapes) > 2 and len(set(shapes)) == 1 else ' + '.join(shapes)
 
     @property
     def softmax_groups(self) -> tuple[int, ...]:

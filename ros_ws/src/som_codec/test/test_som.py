@@ -168,3 +168,36 @@ def test_a_factorised_language_code_gives_an_untrained_combination_its_trained_v
     np.testing.assert_array_equal(back.encode(steps), codec.encode(steps))
     with pytest.raises(ValueError, match='language_code must be one of joint, factorised'):
         CodecConfig(language_code='split')
+
+
+def test_a_factorised_motor_code_makes_every_joint_error_a_loss_of_its_own(tmp_path):
+    """On one 2-D map of 35 joints moving together, an error of RMS 0.02 in every joint barely changes the
+    code (the KL the network is trained on); with a 1-D map per joint it changes every joint's distribution."""
+    from som_codec.som import FactorisedSOM
+    rng = np.random.default_rng(0)
+    latent, mix = rng.uniform(0, 1, (4000, 3)), rng.normal(0, 2, (3, 35))
+    postures = 0.5 + 0.3 * np.sin(latent @ mix + rng.uniform(0, 6, 35))     # 35 joints driven by 3 causes
+    joint = SOM.fit(postures, SomConfig(rows=12, cols=12, epochs=4))
+    factorised = FactorisedSOM.fit(postures, SomConfig(rows=35, cols=16, epochs=4, temperature=2.0))
+    assert factorised.softmax_groups == (16,) * 35 and factorised.shape == '35 x 1x16'
+    probe = postures[:300]
+    moved = probe + rng.normal(0, 0.02, probe.shape)
+
+    def kl(som):
+        p, q = som.encode(probe), som.encode(moved)
+        return float((p * (np.log(p + 1e-300) - np.log(q + 1e-300))).sum(-1).mean())
+    assert kl(factorised) > 100 * kl(joint)
+    assert np.sqrt(((factorised.decode(factorised.encode(probe)) - probe) ** 2).mean()) < 0.005
+    # In a codec: a softmax group per joint after the language and vision maps', saved and loaded as it was.
+    steps = np.random.default_rng(1).uniform(0.1, 0.9, (20, 30, 43))
+    small = dict(language=SomConfig(rows=3, cols=3, epochs=1), vision=SomConfig(rows=3, cols=3, epochs=1),
+                 motor_joint=SomConfig(rows=1, cols=4, epochs=1))
+    codec = Codec.fit(steps, CodecConfig(motor_code='factorised', **small), log=None)
+    assert codec.softmax_groups == (9, 9) + (4,) * 35 and codec.io_size == 9 + 9 + 140
+    codec.save(tmp_path / 'codec.npz')
+    back = Codec.load(tmp_path / 'codec.npz')
+    assert back.motor_code == 'factorised' and back.language_code == 'joint'
+    np.testing.assert_array_equal(back.encode(steps), codec.encode(steps))
+    assert Codec.fit(steps, CodecConfig(**small), log=None).motor_code == 'joint'
+    with pytest.raises(ValueError, match='motor_code must be one of joint, factorised'):
+        CodecConfig(motor_code='per-arm')

@@ -2,8 +2,8 @@
 
 `mtrnn-lang som train --data DIR --out codec.npz [--holdout set1]` fits the
 maps on the training combinations only and prints their quality on the
-held-out ones; `mtrnn-lang train` does this as its first stage (`language_code` in its
---config YAML is --language-code here).
+held-out ones; `mtrnn-lang train` does this as its first stage (`language_code` and
+`motor_code` in its --config YAML are --language-code and --motor-code here).
 """
 from __future__ import annotations
 
@@ -20,6 +20,9 @@ def add_arguments(parser):
     t.add_argument('--dictionary', default='9x9', help='9x9 or 3x3 (default: 9x9)')
     t.add_argument('--language-code', choices=['joint', 'factorised'], default='joint',
                    help="joint: one 2-D map of verb and noun (the paper's, default); factorised: a map for each")
+    t.add_argument('--motor-code', choices=['joint', 'factorised'], default='joint',
+                   help="joint: one 2-D map of the 35 torso and arm joints (the paper's, default); factorised: a 1-D "
+                        'map per joint')
 
 
 def run(args) -> int:
@@ -35,7 +38,7 @@ def run(args) -> int:
     train, test = ds.split(held_out(args.holdout, ds.dictionary) if args.holdout != 'none' else set())
     print(f'training SOMs on {len(train)} sequences ({len(test)} held out)')
     t0 = time.perf_counter()
-    codec = Codec.fit(train.steps, CodecConfig(language_code=args.language_code))
+    codec = Codec.fit(train.steps, CodecConfig(language_code=args.language_code, motor_code=args.motor_code))
     print(f'trained in {time.perf_counter() - t0:.1f} s')
     check = test if len(test) else train
     x = check.steps.reshape(-1, STEP_DIM)[:: max(1, len(check) * 100 // 3000)].astype(np.float64)

@@ -8,7 +8,8 @@ is never overwritten without --restart. --holdout keeps verb-noun
 combinations out: a paper set, or a YAML/JSON file of [verb, noun] pairs given
 by word or by value. --config YAML sets any MTRNNConfig or TrainConfig field, and the codec's
 language_code (joint: the paper's one 2-D map of verb and noun; factorised:
-a map for each).
+a map for each) and motor_code (joint: the paper's one 2-D map of the 35 torso
+and arm joints; factorised: a 1-D map per joint).
 Training runs for --epochs, or until --stop-relative says the loss has levelled
 off (the paper's own rule is `paper_stop: true` in the YAML).
 Logs: RUN/train_log.csv and TensorBoard (`tensorboard --logdir RUN`).
@@ -30,8 +31,8 @@ def add_arguments(parser):
                              'Their closed-loop RMS is measured every validate_every epochs (TrainConfig); the '
                              'network with the lowest is kept in OUT/best.pt, and training stops after patience '
                              'checks without a lower one')
-    parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields and language_code '
-                                                       '(joint or factorised)')
+    parser.add_argument('--config', type=Path, help='YAML with MTRNNConfig/TrainConfig fields, language_code and '
+                                                       'motor_code (each joint or factorised)')
     parser.add_argument('--epochs', type=int, help='override TrainConfig.epochs')
     parser.add_argument('--optimizer', choices=['adam', 'paper'], help='override TrainConfig.optimizer')
     parser.add_argument('--stop-relative', type=float, metavar='FRACTION',
@@ -124,7 +125,8 @@ def run(args) -> int:
     (args.out / 'run.json').write_text(json.dumps({
         'data': str(args.data), 'dataset': args.dataset, 'holdout': args.holdout,
         'held_out_pairs': sorted(pairs), 'validation_pairs': sorted(validation), 'mtrnn': mcfg.as_dict(),
-        'train': tcfg.__dict__, 'language_code': run.codec.language_code, 'keep': args.keep}, indent=2))
+        'train': tcfg.__dict__, 'language_code': run.codec.language_code,
+        'motor_code': run.codec.motor_code, 'keep': args.keep}, indent=2))
     print(f'MTRNN: IO {mcfg.n_io}, Cf {mcfg.n_fast} (tau {mcfg.tau_fast:g}), Cs {mcfg.n_slow} '
           f'(tau {mcfg.tau_slow:g}); {len(tr)} training sequences, {len(te)} held out or for validation; '
           f'optimiser {tcfg.optimizer}')

@@ -4,7 +4,8 @@ From the training sequences to a trained network in RUN/:
 
 1. the SOM codec, fitted on the training combinations only (or reused from RUN/codec.npz, if it was
    fitted for the same held-out and validation combinations: ``split``; refused otherwise);
-   Its config may come from the YAML too (``codec_fields``: the language code, joint or factorised);
+   Its config may come from the YAML too (``codec_fields``: the language and the motor code, joint or
+   factorised);
 2. the network's config: YAML overrides merged into MTRNNConfig, the IO groups from the codec
    (and with ``per_sequence_init`` one learned initial state per training sequence);
 3. the training config: overrides merged into TrainConfig;
@@ -37,7 +38,8 @@ FROM_CODEC = {'io_groups', 'command_groups'}   # MTRNNConfig fields that ``prepa
 def codec_fields() -> set[str]:
     """The CodecConfig fields a YAML config may set: its plain ones (the maps' sizes are the recipe's)."""
     from som_codec.codec import CodecConfig
-    return {f.name for f in dataclasses.fields(CodecConfig) if f.name not in ('language', 'vision', 'motor')}
+    return {f.name for f in dataclasses.fields(CodecConfig)
+            if f.name not in ('language', 'vision', 'motor', 'motor_joint')}
 
 
 def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict, dict]:
@@ -49,7 +51,8 @@ def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict,
              {f.name for f in dataclasses.fields(TrainConfig)}, codec_fields())
     fixed = set(overrides) & FROM_CODEC
     if fixed:
-        raise ValueError(f'{where}: {sorted(fixed)} follow from the SOM codec (set language_code instead)')
+        raise ValueError(f'{where}: {sorted(fixed)} follow from the SOM codec (set language_code or motor_code '
+                         'instead)')
     unknown = set(overrides) - set().union(*parts)
     if unknown:
         raise ValueError(f'{where}: unknown fields {sorted(unknown)}; known: {sorted(set().union(*parts))}')
@@ -59,7 +62,7 @@ def split_overrides(overrides: dict, where: str = 'config') -> tuple[dict, dict,
 
 class SplitMismatch(ValueError):
     """A codec or checkpoint in the run folder was made with other combinations kept out of training (or
-    the codec with another language code)."""
+    the codec with another language or motor code)."""
 
 
 class RecipeMismatch(SplitMismatch):
@@ -122,9 +125,11 @@ def codec_for(out: Path, steps: np.ndarray, config=None, log=print, split: dict 
     if path.exists():
         codec = Codec.load(path)
         check_split(codec.meta.get('split'), split, path, log)
-        if config is not None and codec.language_code != config.language_code:
-            raise SplitMismatch(f'{path} codes the language {codec.language_code}; this run asks for '
-                                f'{config.language_code}: use a new --out folder or delete it')
+        for modality in ('language', 'motor'):
+            mine, asked = codec.code(modality), getattr(config, f'{modality}_code', None) if config else None
+            if asked is not None and mine != asked:
+                raise SplitMismatch(f'{path} codes the {modality} {mine}; this run asks for {asked}: use a new '
+                                    '--out folder or delete it')
         if log:
             log(f'reusing SOMs from {path}')
         return codec
