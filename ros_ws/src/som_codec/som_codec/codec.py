@@ -35,7 +35,8 @@ class CodecConfig:
     # the noun, the language map's units shared between them, each with its own softmax (som.FactorisedSOM).
     language_code: str = 'joint'
     # 'joint': one 2-D map of the 35 torso and arm joints, as the paper; 'factorised': a 1-D map per joint of
-    # motor_joint's units (16 each: 560 units against the paper's 576), each with its own softmax. On the
+    # motor_joint's units (16 each: 560 units against the paper's 576), each with its own softmax, its
+    # prototypes evenly spread over the joint's recorded range (FactorisedSOM.fit, spread 'even'). On the
     # 2-D map most directions of the 35-joint posture barely change the code (its Fisher information is
     # the prototypes' spread under the code, large along the map's two axes only), so the KL loss hardly
     # sees an error in them and an imperfect code decodes no closer than an RMS of 0.014 even where it
@@ -104,7 +105,7 @@ class Codec:
                 data = data[np.linspace(0, len(data) - 1, cfg.max_samples).astype(int)]
             t0 = time.perf_counter()
             if m == 'motor' and cfg.motor_code == 'factorised':   # a 1-D map of motor_joint's units per joint
-                soms[m] = FactorisedSOM.fit(data, replace(cfg.motor_joint, rows=data.shape[1]))
+                soms[m] = FactorisedSOM.fit(data, replace(cfg.motor_joint, rows=data.shape[1]), spread='even')
             else:
                 kind = FactorisedSOM if m == 'language' and cfg.language_code == 'factorised' else SOM
                 soms[m] = kind.fit(data, getattr(cfg, m))

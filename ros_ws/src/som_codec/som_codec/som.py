@@ -137,6 +137,20 @@ class SOM(_Map):
         som.temperature = cfg.temperature * som.neighbour_distance2()
         return som
 
+    @classmethod
+    def even(cls, values: np.ndarray, config: SomConfig) -> 'SOM':
+        """A 1-D map (config.rows x config.cols units, one row or column) of one value, its prototypes evenly
+        spaced from the least of ``values`` to the greatest (1e-3 either side of a value that never changes)."""
+        if min(config.rows, config.cols) != 1:
+            raise ValueError(f'an evenly spread map is 1-D: one row or one column, not {config.rows}x{config.cols}')
+        v = np.asarray(values, dtype=np.float64).ravel()
+        low, high = float(v.min()), float(v.max())
+        if high - low < 2e-3:
+            low, high = (low + high) / 2 - 1e-3, (low + high) / 2 + 1e-3
+        som = cls(config, np.linspace(low, high, config.rows * config.cols)[:, None], 1.0)
+        som.temperature = config.temperature * som.neighbour_distance2()
+        return som
+
     def neighbour_distance2(self) -> float:
         """Mean squared distance between prototypes of adjacent units."""
         w = self.weights.reshape(self.config.rows, self.config.cols, -1)
@@ -315,15 +329,26 @@ class FactorisedSOM(_Map):
         return tuple(s.units for s in self.parts)
 
     @classmethod
-    def fit(cls, data: np.ndarray, config: SomConfig | None = None) -> 'FactorisedSOM':
-        """One map of ``config``'s units in a row per column of ``data`` (n, dim), fitted on its distinct values."""
+    def fit(cls, data: np.ndarray, config: SomConfig | None = None, spread: str = 'kohonen') -> 'FactorisedSOM':
+        """One map of ``config``'s units in a row per column of ``data`` (n, dim).
+
+        ``spread``: 'kohonen' fits each map by Kohonen's rule on the column's distinct values (the language
+        code: one point per verb or noun); 'even' lays its prototypes evenly over the column's range, its
+        ends at the least and the greatest value (the motor code: a Kohonen map's ends draw in from the
+        extremes, and the joints rest at their limits, so 40% of the recorded joint values would lie beyond
+        its end prototypes, where an imperfect code decodes worst).
+        """
         cfg = config or SomConfig()
         x = _samples(data)
         if cfg.rows * cfg.cols % x.shape[1]:
             raise ValueError(f'a factorised map shares its {cfg.rows}x{cfg.cols} units among {x.shape[1]} parts: '
                              f'give it a number of units that {x.shape[1]} divides')
         each = SomConfig(**{**asdict(cfg), 'rows': 1, 'cols': cfg.rows * cfg.cols // x.shape[1]})
-        return cls([SOM.fit(np.unique(x[:, [i]].round(6), axis=0), each) for i in range(x.shape[1])])
+        if spread == 'kohonen':
+            return cls([SOM.fit(np.unique(x[:, [i]].round(6), axis=0), each) for i in range(x.shape[1])])
+        if spread != 'even':
+            raise ValueError(f"a factorised map's spread is 'kohonen' or 'even', not {spread!r}")
+        return cls([SOM.even(x[:, i], each) for i in range(x.shape[1])])
 
     def _split(self, p: np.ndarray) -> list[np.ndarray]:
         p = np.asarray(p, dtype=np.float64)

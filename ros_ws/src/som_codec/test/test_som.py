@@ -178,8 +178,18 @@ def test_a_factorised_motor_code_makes_every_joint_error_a_loss_of_its_own(tmp_p
     latent, mix = rng.uniform(0, 1, (4000, 3)), rng.normal(0, 2, (3, 35))
     postures = 0.5 + 0.3 * np.sin(latent @ mix + rng.uniform(0, 6, 35))     # 35 joints driven by 3 causes
     joint = SOM.fit(postures, SomConfig(rows=12, cols=12, epochs=4))
-    factorised = FactorisedSOM.fit(postures, SomConfig(rows=35, cols=16, epochs=4, temperature=2.0))
+    factorised = FactorisedSOM.fit(postures, SomConfig(rows=35, cols=16, temperature=2.0), spread='even')
     assert factorised.softmax_groups == (16,) * 35 and factorised.shape == '35 x 1x16'
+    # Evenly spread, each joint's map reaches its least and greatest value; a Kohonen map's ends draw in.
+    ends = np.array([[p.weights.min(), p.weights.max()] for p in factorised.parts])
+    np.testing.assert_allclose(ends, np.stack([postures.min(0), postures.max(0)], 1))
+    kohonen = FactorisedSOM.fit(postures, SomConfig(rows=35, cols=16, epochs=4, temperature=2.0))
+    assert all(p.weights.min() > lo + 1e-3 for p, lo in zip(kohonen.parts, postures.min(0)))
+    with pytest.raises(ValueError, match="spread is 'kohonen' or 'even', not 'uniform'"):
+        FactorisedSOM.fit(postures, SomConfig(rows=35, cols=16), spread='uniform')
+    # A joint that never moves still codes (its map spans 2e-3 about the value) and decodes.
+    still = SOM.even(np.full(50, 0.3), SomConfig(rows=1, cols=16))
+    np.testing.assert_allclose(still.decode(still.encode(np.array([[0.3]]))), [[0.3]], atol=1e-9)
     probe = postures[:300]
     moved = probe + rng.normal(0, 0.02, probe.shape)
 
