@@ -71,7 +71,7 @@ colcon: setup
 # without optimiser state, becomes the demo's shipped checkpoint. The paper-faithful network is
 # `mtrnn-lang train` without --config (lever baseline; `make paper`).
 DEMO_CHECKPOINT := ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt
-RECIPE := docs/levers/factorised_language_command_seed_2.yaml
+RECIPE := docs/levers/factorised_motor.yaml
 train: setup
 	$(BIN)/mtrnn-lang train --data data/demos --out runs/set1 --holdout set1 --validation auto --epochs 2200 \
 		--stop-relative 0.02 --config $(RECIPE) --keep last \

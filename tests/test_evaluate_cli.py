@@ -11,13 +11,17 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     data = record_demos(tmp_path / 'demos', '--verbs', 'lift', 'push', 'touch', '--nouns', 'ball', '--locations', '1')
     (tmp_path / 'held.yaml').write_text('- [push, ball]\n')
     (tmp_path / 'validation.yaml').write_text('- [touch, ball]\n')
-    (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\n')
+    # A lever's YAML is a recipe: its keep field is train's --keep; here with the factorised motor code.
+    (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\nmotor_code: factorised\nkeep: last\n')
     run = tmp_path / 'run'
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
                    '--validation', str(tmp_path / 'validation.yaml'),
                    '--config', str(tmp_path / 'small.yaml'), '--epochs', '3', env=ros_env, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     assert 'lowest validation RMS' in r.stdout and (run / 'best.pt').exists()   # measured at the last epoch
+    assert f'{run / "checkpoint.pt"} is the network evaluate and --ship use (--keep last)' in r.stdout, r.stdout
+    recorded = json.loads((run / 'run.json').read_text())
+    assert (recorded['keep'], recorded['motor_code']) == ('last', 'factorised')
     # A folder that holds a training is not trained over by mistake: nothing of it is lost.
     kept = (run / 'checkpoint.pt').read_bytes(), (run / 'best.pt').read_bytes(), (run / 'train_log.csv').read_text()
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),

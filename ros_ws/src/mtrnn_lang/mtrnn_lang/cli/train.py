@@ -48,11 +48,12 @@ def add_arguments(parser):
                        help='train anew from epoch 0 where OUT already holds a training, replacing its checkpoint, '
                             'best network and logs; its SOMs (OUT/codec.npz) are reused, delete that file to fit '
                             'them anew (without --resume or --restart such a folder is refused)')
-    parser.add_argument('--keep', choices=['best', 'last'], default='best',
+    parser.add_argument('--keep', choices=['best', 'last'],
                         help='the network the run stands for (evaluate, --ship): best, the one with the lowest '
                              'validation RMS (OUT/best.pt; the last where nothing was validated), or last, the one '
                              'training ended with (OUT/checkpoint.pt). On the validation actions in physics the '
-                             'last did as well or better: docs/levers, the *_last levers (default: best)')
+                             'last did as well or better: docs/levers, the *_last levers (default: the --config '
+                             "YAML's keep field, as a lever's YAML has it, else best)")
     parser.add_argument('--ship', type=Path, metavar='PATH',
                         help='also write the selected checkpoint (OUT/best.pt with validation, else the last) '
                              'without optimiser state to PATH (the demo\'s)')
@@ -86,9 +87,14 @@ def run(args) -> int:
     if not len(tr):
         print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
         return 2
+    fields = (yaml.safe_load(args.config.read_text()) or {}) if args.config else {}
+    keep = fields.pop('keep', None)
+    if keep not in (None, 'best', 'last'):
+        print(f'error: {args.config}: keep is best or last, not {keep!r}')
+        return 2
+    args.keep = args.keep or keep or 'best'       # the command line's, else the YAML's (a lever's), else best
     try:
-        network, training, coding = split_overrides(
-            (yaml.safe_load(args.config.read_text()) or {}) if args.config else {}, str(args.config))
+        network, training, coding = split_overrides(fields, str(args.config))
     except ValueError as exc:
         print(f'error: {exc}')
         return 2
