@@ -2,6 +2,7 @@
 trained, one for validation, one held out."""
 import json
 
+import pytest
 from conftest import mtrnn_lang, record_demos
 
 VERBS = ['slide left', 'slide right', 'touch', 'reach', 'push', 'pull', 'point', 'grasp', 'lift']
@@ -55,6 +56,14 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
         assert (run / 'eval' / f'confusion_{group}.png').read_bytes()[:4] == b'\x89PNG'
     assert 'actions failed' in r.stdout
     assert len(results['rms']['held_out']['ranges']) == 5
+    # The one-step RMS, beside that of holding the current step: the demonstration's own step-to-step motion.
+    import numpy as np
+
+    from mtrnn_lang.demos.dataset import load
+    lift = load(data, quiet=True).select(verbs=['lift']).steps.astype(np.float64)[..., 2:]
+    one_step = results['rms']['trained']['one_step']
+    assert one_step['hold'] == pytest.approx(np.sqrt(((lift[:, 1:] - lift[:, :-1]) ** 2).mean()), rel=1e-9)
+    assert 0 < one_step['network'] < 1 and 'one step' in r.stdout
     # Lift is performed again with friction alone holding the object: what the grasp assist adds.
     assert set(results['physics']['trained']['assist_off']) == {'lift'}
     assert results['physics']['trained']['assist_off']['lift']['total'] == 6

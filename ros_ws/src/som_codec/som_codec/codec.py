@@ -39,8 +39,9 @@ class CodecConfig:
     # prototypes evenly spread over the joint's recorded range (FactorisedSOM.fit, spread 'even'). On the
     # 2-D map most directions of the 35-joint posture barely change the code (its Fisher information is
     # the prototypes' spread under the code, large along the map's two axes only), so the KL loss hardly
-    # sees an error in them and an imperfect code decodes no closer than an RMS of 0.014 even where it
-    # holds the peak right; with a map per joint every joint's error is a loss of its own.
+    # sees an error in them (the network of that map shipped until commit f576047 predicted each trained
+    # step from the demonstrated one 2.4 times worse than holding the step: `evaluate`'s one-step RMS);
+    # with a map per joint every joint's error is a loss of its own.
     motor_code: str = 'joint'
     motor_joint: SomConfig = _default(1, 16, 6, temperature=2.0)
 

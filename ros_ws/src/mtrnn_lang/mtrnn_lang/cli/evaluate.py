@@ -51,7 +51,7 @@ def run(args) -> int:
     from ..experiments.paper import PAPER_RMS as PAPER
     from ..language import dictionary
     from ..learning.checkpoint import load_network, selected
-    from ..learning.rollout import OUTPUT_DECODE, rms_table
+    from ..learning.rollout import OUTPUT_DECODE, one_step_rms, rms_table
     method = args.decode or OUTPUT_DECODE
 
     checkpoint = args.run if args.run.is_file() else selected(args.run)
@@ -83,14 +83,16 @@ def run(args) -> int:
         if not len(part):
             continue
         results[name] = table = rms_table(model, codec, part.steps.astype(np.float64), method)
+        table['one_step'] = one_step_rms(model, codec, part.steps, method)
         print(f'{name:10s} closed-loop RMS {table["all"]:.4f}   steps 1-20 .. 81-99: '
-              + ' '.join(f'{r:.4f}' for r in table['ranges']))
+              + ' '.join(f'{r:.4f}' for r in table['ranges'])
+              + f'   one step {table["one_step"]["network"]:.4f} (holding the step: {table["one_step"]["hold"]:.4f})')
     if info['holdout'] in PAPER and 'held-out' in results:
         total, ranges = PAPER[info['holdout']]
         print(f'paper      {info["holdout"]} RMS {total:.4f}   steps 1-20 .. 81-100: '
               + ' '.join(f'{r:.4f}' for r in ranges))
     print('RMS over the generated steps (step 0 is given), in joints normalised to [0, 1] by their limits; '
-          'the paper does not say what its unit is')
+          'the paper does not say what its unit is; one step: each step predicted from the demonstrated one')
     out.mkdir(parents=True, exist_ok=True)
     (out / 'rms.json').write_text(json.dumps(results, indent=2))
     report = {'run': str(args.run), 'epoch': state['epoch'], 'holdout': info['holdout'],

@@ -45,3 +45,22 @@ def rms_table(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE, dims
     per_step = ((decoded[:, 1:, dims] - steps[:, 1:, dims]) ** 2).mean(axis=(0, 2))    # (T - 1,)
     return {'all': float(np.sqrt(per_step.mean())),
             'ranges': [float(np.sqrt(per_step[a:a + span].mean())) for a in range(0, len(per_step), span)]}
+
+
+@torch.no_grad()
+def one_step_rms(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE, dims: slice = slice(2, None)) -> dict:
+    """How closely the network predicts the next step from the demonstration's own (feedback rate 1).
+
+    'network': the RMS of its decoded predictions of steps 1 .. T-1 of ``steps`` (N, T, 43), each made
+    with the demonstrated steps as its input; 'hold': that of repeating the current step instead, the
+    floor a network that learned the motion must beat. Closed loop (``rms_table``) adds the drift of
+    running on its own predictions; a one-step RMS near the closed-loop one says the error is in the
+    prediction itself (on the paper's 2-D motor map, the code: docs/model.md), not in the drift.
+    """
+    x = np.asarray(steps, dtype=np.float64)
+    log_pred, _ = model(torch.from_numpy(codec.encode(x).astype(np.float32)), feedback_rate=1.0, fused=False)
+    pred = log_pred.exp().double().numpy()
+    decoded = np.clip(codec.decode(pred.reshape(-1, pred.shape[-1]), method).reshape(len(x), x.shape[1] - 1, -1),
+                      0.0, 1.0)
+    rms = lambda a, b: float(np.sqrt(((a[..., dims] - b[..., dims]) ** 2).mean()))  # noqa: E731
+    return {'network': rms(decoded, x[:, 1:]), 'hold': rms(x[:, :-1], x[:, 1:])}
