@@ -67,7 +67,7 @@ colcon: setup
 # until the validation RMS has not fallen for 8 checks (400 epochs), the loss levels off (less than 2%
 # lower over 100 epochs) or for at most 2200 epochs; resumes an interrupted run. The recipe is the lever
 # that did best on the validation actions (RECIPE, docs/levers/README.md: the factorised language code with
-# the command at every step, seed 2); the network training ends with (--keep last, runs/set1/checkpoint.pt),
+# the command at every step and the factorised motor code, a 1-D map per joint, seed 2); the network training ends with (--keep last, runs/set1/checkpoint.pt),
 # without optimiser state, becomes the demo's shipped checkpoint. The paper-faithful network is
 # `mtrnn-lang train` without --config (lever baseline; `make paper`).
 DEMO_CHECKPOINT := ros_ws/src/mtrnn_lang/mtrnn_lang/data/demo_checkpoint.pt

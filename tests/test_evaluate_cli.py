@@ -63,7 +63,8 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     lift = load(data, quiet=True).select(verbs=['lift']).steps.astype(np.float64)[..., 2:]
     one_step = results['rms']['trained']['one_step']
     assert one_step['hold'] == pytest.approx(np.sqrt(((lift[:, 1:] - lift[:, :-1]) ** 2).mean()), rel=1e-9)
-    assert 0 < one_step['network'] < 1 and 'one step' in r.stdout
+    assert one_step['network'] != one_step['hold']
+    assert f'one step {one_step["network"]:.4f} (holding the step: {one_step["hold"]:.4f})' in r.stdout, r.stdout
     # Lift is performed again with friction alone holding the object: what the grasp assist adds.
     assert set(results['physics']['trained']['assist_off']) == {'lift'}
     assert results['physics']['trained']['assist_off']['lift']['total'] == 6

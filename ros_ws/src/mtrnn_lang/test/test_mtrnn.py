@@ -430,3 +430,18 @@ def test_float32_loss_is_accurate_at_training_size():
         loss32 = model(targets)[1].item()
         loss64 = deepcopy(model).double()(targets.double())[1].item()
     assert abs(loss32 - loss64) < 1e-6 * abs(loss64), (loss32, loss64)
+
+
+def test_teacher_forced_is_the_pass_at_feedback_rate_1_for_any_network():
+    """evaluate's one-step predictions: each step from the given codes, as training's pass at r = 1 predicts it."""
+    from dataclasses import replace
+
+    from mtrnn_lang.learning.ensemble import Ensemble
+    from mtrnn_lang.learning.mtrnn import teacher_forced
+    model = MTRNN(TINY).double()
+    targets = _targets().double()
+    log_pred, _ = model(targets, feedback_rate=1.0, fused=False)
+    torch.testing.assert_close(teacher_forced(model, targets), log_pred.exp())
+    other = MTRNN(replace(TINY, seed=1)).double()
+    mean = (teacher_forced(model, targets) + teacher_forced(other, targets)) / 2
+    torch.testing.assert_close(teacher_forced(Ensemble([model, other]), targets), mean)

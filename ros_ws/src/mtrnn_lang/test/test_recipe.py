@@ -252,7 +252,6 @@ def test_the_motor_code_comes_from_the_yaml_and_a_run_folder_of_another_code_is_
     _, codec, _ = load_network(tmp_path / 'factorised' / CHECKPOINT)
     assert codec.motor_code == 'factorised'
     # Input noise drifts the joints on the one 2-D motor map: with a map per joint it says so.
-    noisy = prepare(tmp_path / 'noisy', _steps(), NETWORK, dict(TRAINING, input_noise=0.02),
-                    codec_config=factorised, log=None)
     with pytest.raises(ValueError, match='input_noise codes its drift on the one 2-D motor map'):
-        fit(noisy, tmp_path / 'noisy', progress=False, log=None)
+        prepare(tmp_path / 'noisy', _steps(), NETWORK, dict(TRAINING, input_noise=0.02), codec_config=factorised,
+                log=None)

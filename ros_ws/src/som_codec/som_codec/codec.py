@@ -75,7 +75,8 @@ class Codec:
 
     @property
     def softmax_groups(self) -> tuple[int, ...]:
-        """The IO layer's softmax groups, in order: one per map (two for a factorised language map)."""
+        """The IO layer's softmax groups, in order: one per map (one per part of a factorised map: two for the
+        language, 35 for the motor joints)."""
         return tuple(n for m in MODALITIES for n in self.soms[m].softmax_groups)
 
     @property
@@ -100,13 +101,16 @@ class Codec:
         soms = {}
         for m in MODALITIES:
             data = flat[:, layout.MODALITIES[m]]
+            even = m == 'motor' and cfg.motor_code == 'factorised'   # spread from all values, extremes included
             if m == 'language':
                 data = np.unique(data.round(6), axis=0)  # one point per verb-noun combination
-            elif len(data) > cfg.max_samples:
+            elif len(data) > cfg.max_samples and not even:
                 data = data[np.linspace(0, len(data) - 1, cfg.max_samples).astype(int)]
             t0 = time.perf_counter()
-            if m == 'motor' and cfg.motor_code == 'factorised':   # a 1-D map of motor_joint's units per joint
-                soms[m] = FactorisedSOM.fit(data, replace(cfg.motor_joint, rows=data.shape[1]), spread='even')
+            if even:                                                   # a 1-D map of motor_joint's units per joint
+                units = cfg.motor_joint.rows * cfg.motor_joint.cols
+                each = replace(cfg.motor_joint, rows=data.shape[1], cols=units)
+                soms[m] = FactorisedSOM.fit(data, each, spread='even')
             else:
                 kind = FactorisedSOM if m == 'language' and cfg.language_code == 'factorised' else SOM
                 soms[m] = kind.fit(data, getattr(cfg, m))

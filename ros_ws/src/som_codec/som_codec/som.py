@@ -140,7 +140,8 @@ class SOM(_Map):
     @classmethod
     def even(cls, values: np.ndarray, config: SomConfig) -> 'SOM':
         """A 1-D map (config.rows x config.cols units, one row or column) of one value, its prototypes evenly
-        spaced from the least of ``values`` to the greatest (1e-3 either side of a value that never changes)."""
+        spaced from the least of ``values`` to the greatest (widened to 2e-3 about their middle where they
+        span less)."""
         if min(config.rows, config.cols) != 1:
             raise ValueError(f'an evenly spread map is 1-D: one row or one column, not {config.rows}x{config.cols}')
         v = np.asarray(values, dtype=np.float64).ravel()

@@ -1,6 +1,6 @@
 """Measure changes to the training recipe (levers) by what the robot then does, on validation combinations.
 
-Each lever is a YAML file of MTRNNConfig/TrainConfig fields (and language_code) in LEVERS
+Each lever is a YAML file of MTRNNConfig/TrainConfig fields (and language_code, motor_code, keep) in LEVERS
 (default docs/levers; baseline.yaml is `train`'s paper-faithful recipe unchanged) whose
 first comment line says what it changes; a `data:` field trains it on another
 recording than --data (e.g. one made with `record --repeats K`). A lever may

@@ -124,7 +124,7 @@ def run(args) -> int:
     split = split_of(pairs, validation)
     try:
         run = prepare(args.out, tr.steps, network, training, codec_config=coding, split=split)
-    except SplitMismatch as exc:
+    except ValueError as exc:             # a SplitMismatch, or settings that do not go together
         print(f'error: {exc}')
         return 2
     mcfg, tcfg = run.network, run.train

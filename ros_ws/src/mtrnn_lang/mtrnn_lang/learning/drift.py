@@ -46,9 +46,6 @@ class DriftedInputs:
     """
 
     def __init__(self, codec, steps: np.ndarray, targets: torch.Tensor, sigma: float, rates, seed: int = 0):
-        if codec.motor_code != 'joint':
-            raise ValueError('input_noise codes its drift on the one 2-D motor map (motor_code: joint), not on '
-                             f'a {codec.motor_code} motor code: set one of them only')
         som = codec.soms['motor']
         self.units = codec.groups['motor']
         rate = rates[self.units] if torch.is_tensor(rates) else torch.full((som.units,), float(rates))

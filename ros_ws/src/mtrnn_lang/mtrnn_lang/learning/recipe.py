@@ -167,9 +167,12 @@ def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training:
     fields['command_groups'] = len(codec.soms['language'].softmax_groups)
     if fields.get('per_sequence_init'):
         fields['per_sequence_init'] = len(steps)
-    config = MTRNNConfig(**fields)
+    config, train_config = MTRNNConfig(**fields), TrainConfig(**(training or {}))
+    if train_config.input_noise and codec.motor_code != 'joint':
+        raise ValueError('input_noise codes its drift on the one 2-D motor map (motor_code: joint), not on a '
+                         f'{codec.motor_code} motor code: set one of them only')
     targets = torch.from_numpy(codec.encode(steps).astype(np.float32))
-    return Prepared(codec, build(kind, config), config, TrainConfig(**(training or {})), targets, split, steps)
+    return Prepared(codec, build(kind, config), config, train_config, targets, split, steps)
 
 
 def fit(prepared: Prepared, out: Path, meta: dict | None = None, resume: bool = False, progress: bool = True,

@@ -25,10 +25,14 @@ def encode_first(codec, first: np.ndarray) -> torch.Tensor:
 
 def rollout(model, codec, first: np.ndarray, steps: int, method: str = OUTPUT_DECODE) -> np.ndarray:
     """Generated sequences (N, steps, 43) from first steps (N, 43), decoded and clipped to [0, 1]."""
-    gen = model.generate(encode_first(codec, first), steps).numpy().astype(np.float64)
-    # Joints cannot leave their limits: decoded values are clipped to [0, 1], as the controller does.
-    decoded = codec.decode(gen.reshape(-1, gen.shape[-1]), method).reshape(len(first), steps, -1)
-    return np.clip(decoded, 0.0, 1.0)
+    return decode_outputs(codec, model.generate(encode_first(codec, first), steps), method)
+
+
+def decode_outputs(codec, codes: torch.Tensor, method: str = OUTPUT_DECODE) -> np.ndarray:
+    """Network outputs (N, T, io) decoded through the SOMs to steps (N, T, 43), clipped to [0, 1]: joints
+    cannot leave their limits, as the controller clips them."""
+    gen = codes.numpy().astype(np.float64)
+    return np.clip(codec.decode(gen.reshape(-1, gen.shape[-1]), method).reshape(*gen.shape[:2], -1), 0.0, 1.0)
 
 
 def rms_table(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE, dims: slice = slice(2, None),
@@ -47,20 +51,18 @@ def rms_table(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE, dims
             'ranges': [float(np.sqrt(per_step[a:a + span].mean())) for a in range(0, len(per_step), span)]}
 
 
-@torch.no_grad()
 def one_step_rms(model, codec, steps: np.ndarray, method: str = OUTPUT_DECODE, dims: slice = slice(2, None)) -> dict:
     """How closely the network predicts the next step from the demonstration's own (feedback rate 1).
 
     'network': the RMS of its decoded predictions of steps 1 .. T-1 of ``steps`` (N, T, 43), each made
-    with the demonstrated steps as its input; 'hold': that of repeating the current step instead, the
-    floor a network that learned the motion must beat. Closed loop (``rms_table``) adds the drift of
-    running on its own predictions; a one-step RMS near the closed-loop one says the error is in the
-    prediction itself (on the paper's 2-D motor map, the code: docs/model.md), not in the drift.
+    with the demonstrated steps as its input; 'hold': that of repeating the current step instead, a
+    baseline that knows nothing of the motion. Closed loop (``rms_table``) adds the drift of running on
+    its own predictions; a one-step RMS near the closed-loop one says the error is in the prediction
+    itself (on the paper's 2-D motor map, the code: docs/model.md), not in the drift.
     """
+    from .mtrnn import teacher_forced
     x = np.asarray(steps, dtype=np.float64)
-    log_pred, _ = model(torch.from_numpy(codec.encode(x).astype(np.float32)), feedback_rate=1.0, fused=False)
-    pred = log_pred.exp().double().numpy()
-    decoded = np.clip(codec.decode(pred.reshape(-1, pred.shape[-1]), method).reshape(len(x), x.shape[1] - 1, -1),
-                      0.0, 1.0)
+    codes = torch.from_numpy(codec.encode(x).astype(np.float32))
+    predicted = decode_outputs(codec, teacher_forced(model, codes), method)
     rms = lambda a, b: float(np.sqrt(((a[..., dims] - b[..., dims]) ** 2).mean()))  # noqa: E731
-    return {'network': rms(decoded, x[:, 1:]), 'hold': rms(x[:, :-1], x[:, 1:])}
+    return {'network': rms(predicted, x[:, 1:]), 'hold': rms(x[:, :-1], x[:, 1:])}
