@@ -161,9 +161,12 @@ def test_soak_of_mixed_commands_every_one_answered_and_every_node_alive(ros_env,
     assert all(o[1].level == DiagnosticStatus.ERROR and o[1].message for o in outcomes
                if o[0] in ('rejected', 'array', 'busy', 'failed', 'trajectory'))
     assert all('nothing started' in o[1].message for o in outcomes if o[0] == 'array')
-    # Every valid command ends with the bridge's verdict or a controller failure, with both verdicts among them.
+    # Every valid command ends with the bridge's verdict or a controller failure (the cup, not on the table).
+    # Whether some verdict says 'not achieved' is the network's doing, not the graph's: the shipped network
+    # achieves all eight verbs on the ball at location 4 (test_controller_graph asserts the WARN level of a
+    # verdict that says so).
     assert sum(k in ('achieved', 'not achieved', 'failed') for k in kinds) == len(valid) + 3
-    assert 'failed' in kinds and 'achieved' in kinds and 'not achieved' in kinds
+    assert 'failed' in kinds and 'achieved' in kinds
     print('soak:', {k: kinds.count(k) for k in sorted(set(kinds))})
 
 
