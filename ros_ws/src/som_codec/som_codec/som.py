@@ -336,8 +336,8 @@ class FactorisedSOM(_Map):
         ``spread``: 'kohonen' fits each map by Kohonen's rule on the column's distinct values (the language
         code: one point per verb or noun); 'even' lays its prototypes evenly over the column's range, its
         ends at the least and the greatest value (the motor code: a Kohonen map's ends draw in from the
-        extremes, and the joints rest at their limits, so 40% of the recorded joint values would lie beyond
-        its end prototypes, where an imperfect code decodes worst).
+        extremes, and the joints rest at their limits, so their extreme values would lie beyond its end
+        prototypes, where an imperfect code decodes worst).
         """
         cfg = config or SomConfig()
         x = _samples(data)
