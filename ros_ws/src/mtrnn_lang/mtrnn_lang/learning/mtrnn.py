@@ -243,12 +243,8 @@ def closed_loop(model, first: torch.Tensor, steps: int, return_states: bool = Fa
 def teacher_forced(model, codes: torch.Tensor) -> torch.Tensor:
     """Each step's prediction by any network (its ``stepper``: an MTRNN, a baseline, an ensemble) from the
     given codes (batch, T, io) as its input at every step (feedback rate 1): (batch, T - 1, io)."""
-    predict = model.stepper()
-    state, out = model.initial_state(codes.shape[0]), []
-    for t in range(codes.shape[1] - 1):
-        state, log_y = predict(state, codes[:, t])
-        out.append(log_y.exp())
-    return torch.stack(out, dim=1)
+    log_pred, _ = unroll(model, model.initial_state(codes.shape[0]), codes, 1.0, False)
+    return log_pred.exp()
 
 
 def unroll(model, state, targets: torch.Tensor, r, return_states: bool, entropy=None, inputs=None):
