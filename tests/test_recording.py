@@ -78,6 +78,39 @@ def test_loader_returns_normalised_sequences_and_splits(dataset_dir):
     assert all((v, n) not in set1 for v, n in zip(ds.verbs, ds.nouns))  # none of these are in set 1
 
 
+def test_the_commanded_series_is_the_teachers_targets_which_the_measured_joints_follow(dataset_dir, tmp_path):
+    from som_codec.layout import MODALITIES
+    bag = sorted((dataset_dir / 'bags').glob('[0-9]*'))[0]
+    trajectories = [msg for topic, _, msg in read_bag(bag) if topic == '/joint_trajectory']
+    assert len(trajectories) == 100 and len(trajectories[0].joint_names) == 35   # torso and arms: no head
+    measured, commanded = load(dataset_dir), load(dataset_dir, joints='commanded')
+    assert measured.bags == commanded.bags
+    motor, rest = MODALITIES['motor'], slice(0, MODALITIES['motor'].start)   # command and head are the same
+    np.testing.assert_array_equal(measured.steps[..., rest], commanded.steps[..., rest])
+    gap = np.abs(measured.steps[..., motor] - commanded.steps[..., motor])
+    assert 1e-4 < gap.mean() < 0.05, gap.mean()       # the arm follows its targets, a little behind
+    lift = [i for i, v in enumerate(commanded.verbs) if v == 'lift']
+    # A grasp commands the fingers past where the object stops them: the measured ones close less.
+    closing = (commanded.steps[lift][..., motor] - measured.steps[lift][..., motor])[:, 60:].max(axis=(1, 2))
+    assert (closing > 0.05).all(), closing
+    old = tmp_path / 'old'                          # bags recorded before the targets were: a clear error
+    import shutil
+    shutil.copytree(dataset_dir, old)
+    for mcap in (old / 'bags').glob('*/*.mcap'):
+        writer_bag = mcap.parent
+        kept = [(t, s, m) for t, s, m in read_bag(writer_bag) if t != '/joint_trajectory']
+        shutil.rmtree(writer_bag)
+        w = BagWriter(writer_bag)
+        for t, s, m in kept:
+            w.write_msg(t, m, s)
+        w.close()
+    stale = load(old, joints='commanded', quiet=True)      # each bag named and skipped, saying why
+    assert len(stale) == 0 and len(stale.skipped) == 8
+    assert all('record them again' in why for _, why in stale.skipped)
+    with pytest.raises(ValueError, match='joints is one of'):
+        load(dataset_dir, joints='desired')
+
+
 def test_a_truncated_bag_is_named_and_skipped(dataset_dir, tmp_path, capsys):
     import shutil
     copy = tmp_path / 'copy'

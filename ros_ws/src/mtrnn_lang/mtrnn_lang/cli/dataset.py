@@ -6,7 +6,8 @@ of a few demonstrations (DIR/dataset.png, or --plot FILE). sensitivity replays
 the demonstrations in physics as a network would act them, with a smooth error
 of each RMS --sigmas added to the joint targets (normalised units, the unit of
 `evaluate`'s closed-loop RMS), and prints each verb's success at each: how much
-trajectory error each verb tolerates.
+trajectory error each verb tolerates; --joints commanded replays the teacher's
+own targets instead of the joints measured after each tick.
 """
 from __future__ import annotations
 
@@ -29,6 +30,10 @@ def add_arguments(parser):
                            'prints for a network)')
     sens.add_argument('--nouns', nargs='+', help='only these nouns (default: all)')
     sens.add_argument('--locations', type=int, nargs='+', help='only these locations (default: all six)')
+    sens.add_argument('--joints', choices=['measured', 'commanded'], default='measured',
+                      help='which series is replayed as the targets: measured, the joints after each tick (what a '
+                           'network trained with joints: measured learns), or commanded, the teacher\'s own targets '
+                           '(default: measured)')
     sens.add_argument('--json', type=Path, help='write {sigma: {achieved, total, by_verb}} to FILE')
 
 
@@ -67,12 +72,13 @@ def sensitivity(args) -> int:
 
     from ..control.physics import sensitivity as replayed
     from ..demos.dataset import load
-    ds = load(args.folder).select(nouns=args.nouns, locations=args.locations)
+    ds = load(args.folder, joints=args.joints).select(nouns=args.nouns, locations=args.locations)
     ds = ds.where(ds.achieved)               # what the teacher achieved: the question is what error undoes it
     if not len(ds):
         print(f'error: no achieved demonstrations in {args.folder} for these nouns and locations')
         return 2
-    print(f'replaying {len(ds)} demonstrations at error RMS {", ".join(f"{s:g}" for s in args.sigmas)} ...')
+    print(f'replaying the {args.joints} joints of {len(ds)} demonstrations at error RMS '
+          f'{", ".join(f"{s:g}" for s in args.sigmas)} ...')
     found = replayed(ds, args.sigmas)
     verbs = sorted({v for f in found.values() for v in f['by_verb']}, key=ds.dictionary.verbs.get)
     print(f'{"error RMS":>10s} {"all":>9s} ' + ' '.join(f'{v[:7]:>7s}' for v in verbs))

@@ -214,9 +214,9 @@ def claims(checkpoint: Path, data: Path, docs: Path) -> list[dict]:
     from ..demos.dataset import load
     from ..experiments import paper, plots
     from ..language import dictionary
-    from ..learning.checkpoint import load_network, selected
-    model, codec, _ = load_network(checkpoint if checkpoint.is_file() else selected(checkpoint))
-    ds = load(data, dictionary.load('9x9'))
+    from ..learning.checkpoint import load_network, selected, trained_joints
+    model, codec, state = load_network(checkpoint if checkpoint.is_file() else selected(checkpoint))
+    ds = load(data, dictionary.load('9x9'), joints=trained_joints(state))
     cf, cs = paper.context_trajectories(model, codec, ds)
     plots.pca_contexts(cf, cs, ds, docs / 'pca_set1.png')
     from ..experiments.report import claim_value

@@ -50,7 +50,7 @@ def run(args) -> int:
     from ..demos.dataset import load
     from ..experiments.paper import PAPER_RMS as PAPER
     from ..language import dictionary
-    from ..learning.checkpoint import load_network, selected
+    from ..learning.checkpoint import load_network, selected, trained_joints
     from ..learning.rollout import OUTPUT_DECODE, one_step_rms, rms_table
     method = args.decode or OUTPUT_DECODE
 
@@ -64,7 +64,7 @@ def run(args) -> int:
         info = json.loads((args.run / 'run.json').read_text())
     out = output_dir(args.run)
     d = dictionary.load(info['dataset'])
-    ds = load(args.data, d)
+    ds = load(args.data, d, joints=trained_joints(state))   # the demonstrations as the network learned them
     validation = {tuple(p) for p in info.get('validation_pairs', [])}
     rest, te = ds.split(holdout.resolve(info['holdout'], d))
     tr, va = rest.split(validation)

@@ -82,11 +82,6 @@ def run(args) -> int:
     if validation & pairs:
         print(f'error: validation and held-out combinations overlap: {sorted(validation & pairs)}')
         return 2
-    ds = load(args.data, d)
-    tr, te = ds.split(pairs | validation)
-    if not len(tr):
-        print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
-        return 2
     fields = (yaml.safe_load(args.config.read_text()) or {}) if args.config else {}
     keep = fields.pop('keep', None)
     if keep not in (None, 'best', 'last'):
@@ -113,6 +108,15 @@ def run(args) -> int:
         arithmetic.resolve(wanted.precision, training_device(wanted))
     except (ValueError, TypeError) as exc:
         print(f'error: {exc}')
+        return 2
+    try:
+        ds = load(args.data, d, joints=wanted.joints)
+    except ValueError as exc:                  # commanded joints from bags that hold none
+        print(f'error: {exc}')
+        return 2
+    tr, te = ds.split(pairs | validation)
+    if not len(tr):
+        print(f'error: no training sequences in {args.data} for the {args.dataset} dictionary')
         return 2
     if not (args.resume or args.restart) and (args.out / CHECKPOINT).exists():
         print(f'error: {args.out} already holds a training ({args.out / CHECKPOINT}); --resume continues it, '

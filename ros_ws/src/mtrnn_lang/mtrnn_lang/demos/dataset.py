@@ -170,13 +170,28 @@ def recorded_rows(path: Path, d: Dictionary) -> tuple[list[dict], list[str]]:
     return rows, problems
 
 
-def read_joint_states(path: Path) -> np.ndarray:
-    """(100, 41) joint positions in MOTOR_JOINTS order from a bag; raises ValueError if unusable."""
+JOINTS = ('measured', 'commanded')   # which series a sequence's torso and arm joints are (TrainConfig.joints)
+
+
+def read_joint_states(path: Path, joints: str = 'measured') -> np.ndarray:
+    """(100, 41) joint positions in MOTOR_JOINTS order from a `mtrnn-lang record` bag; raises ValueError if
+    unusable. ``joints``: measured, the /joint_states the simulator reported after each tick; or commanded,
+    the torso and arm targets the teacher sent for each tick (its /joint_trajectory), with the measured head
+    (the tracker's, which no controller commands)."""
     from icub_sim_bridge.joints import MOTOR_JOINTS
+    from som_codec import layout
 
     from .bags import read_bag
-    rows = []
-    for _, _, msg in read_bag(path, [Topic.JOINT_STATES]):
+    if joints not in JOINTS:
+        raise ValueError(f'joints is one of {", ".join(JOINTS)}, not {joints!r}')
+    rows, targets = [], []
+    topics = [Topic.JOINT_STATES] + ([Topic.JOINT_TRAJECTORY] if joints == 'commanded' else [])
+    for topic, _, msg in read_bag(path, topics):
+        if Topic.matches(topic, Topic.JOINT_TRAJECTORY):
+            if list(msg.joint_names) != list(layout.MOTOR) or len(msg.points) != 1:
+                raise ValueError('its joint_trajectory is not one point of the 35 torso and arm joints a tick')
+            targets.append(np.asarray(msg.points[0].positions, dtype=np.float64))
+            continue
         index = {n: i for i, n in enumerate(msg.name)}
         missing = [n for n in MOTOR_JOINTS if n not in index]
         if missing:
@@ -184,24 +199,37 @@ def read_joint_states(path: Path) -> np.ndarray:
         rows.append([msg.position[index[n]] for n in MOTOR_JOINTS])
     if len(rows) < STEPS:
         raise ValueError(f'{len(rows)} joint states, need {STEPS} (truncated?)')
-    return np.asarray(rows[:STEPS], dtype=np.float64)
+    out = np.asarray(rows[:STEPS], dtype=np.float64)
+    if joints == 'commanded':
+        if len(targets) < STEPS:
+            raise ValueError(f'{len(targets)} commanded targets (joint_trajectory), need {STEPS}: bags recorded '
+                             'before the recorder wrote them hold only measured joints; record them again')
+        out[:, len(MOTOR_JOINTS) - len(layout.MOTOR):] = np.asarray(targets[:STEPS])
+    return out
 
 
 def _ns(stamp) -> int:
     return int(stamp.sec) * 10 ** 9 + int(stamp.nanosec)
 
 
-def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool = False) -> Dataset:
-    """Every usable demonstration under ``folder``: a `mtrnn-lang record` output, or recorder node bags."""
+def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool = False,
+         joints: str = 'measured') -> Dataset:
+    """Every usable demonstration under ``folder``: a `mtrnn-lang record` output, or recorder node bags.
+    ``joints``: the series of the torso and arm joints (read_joint_states), measured or commanded."""
     from som_codec.layout import normalise
 
     from ..language import dictionary as dictionaries
     folder = Path(folder)
+    if joints not in JOINTS:
+        raise ValueError(f'joints is one of {", ".join(JOINTS)}, not {joints!r}')
     if not folder.is_dir():
         raise FileNotFoundError(f'{folder}: no such dataset folder; record one with `mtrnn-lang record --out {folder}`')
     d = dictionary or dictionaries.load('9x9')
     steps, keep, skipped = [], [], []
     rows = _rows(folder, d, skipped)
+    if joints == 'commanded' and any('joints' in row for row in rows):
+        raise ValueError(f'{folder}: commanded joints are read from `mtrnn-lang record` bags; the bags of a live '
+                         'graph give measured joints (joints: measured)')
     if not quiet:
         for bag, why in skipped:
             print(f'skipping {bag}: {why}', file=sys.stderr)
@@ -210,7 +238,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
         if row['verb'] not in d.verbs or row['noun'] not in d.nouns:
             continue  # not a combination of this dictionary (e.g. 3x3 from the 9x9 recording)
         try:
-            joints = row['joints'] if 'joints' in row else read_joint_states(path)
+            series = row['joints'] if 'joints' in row else read_joint_states(path, joints)
         except Exception as exc:  # noqa: BLE001 - any unreadable bag is reported and skipped
             skipped.append((str(path), str(exc)))
             if not quiet:
@@ -218,7 +246,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
             continue
         language = np.tile([d.verbs[row['verb']], d.nouns[row['noun']]], (STEPS, 1))
         # Contact can push a finger a little past its stop; the data stay within the limits.
-        steps.append(np.clip(normalise(np.concatenate([language, joints], axis=1)), 0.0, 1.0))
+        steps.append(np.clip(normalise(np.concatenate([language, series], axis=1)), 0.0, 1.0))
         keep.append(row)
     arr = np.asarray(steps, dtype=np.float32).reshape(-1, STEPS, STEP_DIM)
     verbs_sorted = sorted(d.verbs, key=d.verbs.get)

@@ -3,7 +3,8 @@
 Each bag holds what the graph would carry during the demonstration, with
 simulation-time stamps: /command (the spoken-style text) and
 /semantic_command and an OK /command_status at the start, then each 50 ms
-tick /clock, /joint_states, /objects/<noun>/pose, and the tracker's
+tick /clock, /joint_states, the torso and arm targets the teacher commanded
+(/joint_trajectory, one point due at the tick's end), /objects/<noun>/pose, and the tracker's
 /tracker/target and /tracker/fixated at 10 Hz. The bag's custom metadata carries
 verb, noun, location, index, seed and whether the verb's effect was achieved;
 the manifest is rebuilt from those, so a bag is the single source of truth.
@@ -181,8 +182,10 @@ class Recorder:
         from icub_sim_bridge.demonstrator import TRACKER_EVERY
         from icub_sim_bridge.effects import criteria
         from icub_sim_bridge.joints import MOTOR_JOINTS
+        from som_codec import layout
 
         sim, teacher = self.sim, self.teacher
+        motor = [MOTOR_JOINTS.index(m) for m in layout.MOTOR]
         verb_value, noun_value = self.dictionary.verbs[job.verb], self.dictionary.nouns[job.noun]
         path = out / 'bags' / job.name
         writer = BagWriter(path)
@@ -216,6 +219,14 @@ class Recorder:
             write(Topic.JOINT_STATES, message(
                 'sensor_msgs/msg/JointState', header=message('std_msgs/msg/Header', stamp=st),
                 name=list(MOTOR_JOINTS), position=q, velocity=qd), ns)
+            # The torso and arm targets the demonstrator commanded for this tick, as a controller publishes
+            # them (the tracker owns the head): what `train` learns with TrainConfig.joints = commanded.
+            due = message('builtin_interfaces/msg/Duration', sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            write(Topic.JOINT_TRAJECTORY, message(
+                'trajectory_msgs/msg/JointTrajectory', header=message('std_msgs/msg/Header'),
+                joint_names=list(layout.MOTOR), points=[message(
+                    'trajectory_msgs/msg/JointTrajectoryPoint', positions=sim.targets[motor], time_from_start=due)]),
+                ns)
             p, q = sim.object_pose(job.noun)
             orientation = message('geometry_msgs/msg/Quaternion', x=float(q[0]), y=float(q[1]), z=float(q[2]),
                                   w=float(q[3]))

@@ -61,6 +61,12 @@ def load_network(path: str | Path):
     return model, codec, state
 
 
+def trained_joints(state: dict) -> str:
+    """The joint series (TrainConfig.joints) a checkpoint's network learned: its demonstrations load so
+    (demos.dataset.load); measured for checkpoints written before there was a choice."""
+    return (state.get('train_config') or {}).get('joints', 'measured')
+
+
 def check_groups(io_groups, codec, where) -> None:
     """Refuse a network whose IO softmax groups are not its codec's (``Codec.softmax_groups``)."""
     if tuple(io_groups) != codec.softmax_groups:

@@ -59,6 +59,9 @@ class TrainConfig:
     #                               joints at every step, drawn anew each epoch (drift.py; 0 = off)
     noun_dropout: float = 0.0     # share of the training sequences whose noun is withheld from the input,
     #                               drawn anew each epoch (noun_dropout.py; factorised language code; 0 = off)
+    joints: str = 'measured'      # the torso and arm series learned: measured (/joint_states, as the paper's
+    #                               encoders) or commanded (the teacher's /joint_trajectory targets: what the
+    #                               controller publishes, so the arm follows as the teacher's did); demos.dataset
     precision: str = 'auto'       # the pass's arithmetic: auto, fp32, bf16 (CPU) or tf32 (CUDA); see precision.py
     device: str = 'auto'          # cpu, cuda, or auto (cuda where PyTorch sees a GPU)
     seed: int = 0
