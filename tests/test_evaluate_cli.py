@@ -12,8 +12,10 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     data = record_demos(tmp_path / 'demos', '--verbs', 'lift', 'push', 'touch', '--nouns', 'ball', '--locations', '1')
     (tmp_path / 'held.yaml').write_text('- [push, ball]\n')
     (tmp_path / 'validation.yaml').write_text('- [touch, ball]\n')
-    # A lever's YAML is a recipe: its keep field is train's --keep; here with the factorised motor code.
-    (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\nmotor_code: factorised\nkeep: last\n')
+    # A lever's YAML is a recipe: its keep field is train's --keep; here with the factorised motor code,
+    # learning the teacher's commanded targets.
+    (tmp_path / 'small.yaml').write_text('n_fast: 12\nn_slow: 4\nmotor_code: factorised\nkeep: last\n'
+                                         'joints: commanded\n')
     run = tmp_path / 'run'
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
                    '--validation', str(tmp_path / 'validation.yaml'),
@@ -22,7 +24,8 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     assert 'lowest validation RMS' in r.stdout and (run / 'best.pt').exists()   # measured at the last epoch
     assert f'{run / "checkpoint.pt"} is the network evaluate and --ship use (--keep last)' in r.stdout, r.stdout
     recorded = json.loads((run / 'run.json').read_text())
-    assert (recorded['keep'], recorded['motor_code']) == ('last', 'factorised')
+    assert (recorded['keep'], recorded['motor_code'], recorded['train']['joints']) == ('last', 'factorised',
+                                                                                       'commanded')
     # A folder that holds a training is not trained over by mistake: nothing of it is lost.
     kept = (run / 'checkpoint.pt').read_bytes(), (run / 'best.pt').read_bytes(), (run / 'train_log.csv').read_text()
     r = mtrnn_lang('train', '--data', str(data), '--out', str(run), '--holdout', str(tmp_path / 'held.yaml'),
@@ -56,13 +59,18 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
         assert (run / 'eval' / f'confusion_{group}.png').read_bytes()[:4] == b'\x89PNG'
     assert 'actions failed' in r.stdout
     assert len(results['rms']['held_out']['ranges']) == 5
-    # The one-step RMS, beside that of holding the current step: the demonstration's own step-to-step motion.
+    # The one-step RMS, beside that of holding the current step: the demonstration's own step-to-step motion,
+    # in the series the network learned (the commanded targets, not the measured joints).
     import numpy as np
 
     from mtrnn_lang.demos.dataset import load
-    lift = load(data, quiet=True).select(verbs=['lift']).steps.astype(np.float64)[..., 2:]
+
+    def hold(joints):
+        lift = load(data, quiet=True, joints=joints).select(verbs=['lift']).steps.astype(np.float64)[..., 2:]
+        return np.sqrt(((lift[:, 1:] - lift[:, :-1]) ** 2).mean())
     one_step = results['rms']['trained']['one_step']
-    assert one_step['hold'] == pytest.approx(np.sqrt(((lift[:, 1:] - lift[:, :-1]) ** 2).mean()), rel=1e-9)
+    assert one_step['hold'] == pytest.approx(hold('commanded'), rel=1e-9)
+    assert one_step['hold'] != pytest.approx(hold('measured'), rel=1e-3)
     assert one_step['network'] != one_step['hold']
     assert f'one step {one_step["network"]:.4f} (holding the step: {one_step["hold"]:.4f})' in r.stdout, r.stdout
     # Lift is performed again with friction alone holding the object: what the grasp assist adds.
