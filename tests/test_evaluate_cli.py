@@ -140,6 +140,16 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
         in table
     r = mtrnn_lang(*args, '--only', 'small', env=ros_env, timeout=60)
     assert r.returncode == 0 and 'measured before' in r.stdout, r.stdout + r.stderr
+    # --trained adds the trained combinations (lift ball, lift bus at six locations) to a lever measured before,
+    # from its run folder: nothing trained again.
+    before = (runs / 'lever_small' / 'checkpoint.pt').read_bytes()
+    r = mtrnn_lang(*args, '--only', 'small', '--trained', env=ros_env, timeout=600)
+    assert r.returncode == 0 and 'trained combinations in physics' in r.stdout, r.stdout + r.stderr
+    assert 'training on' not in r.stdout and before == (runs / 'lever_small' / 'checkpoint.pt').read_bytes()
+    trained = json.loads((levers / 'small.json').read_text())['trained']
+    assert trained['total'] == 12 and set(trained['by_verb']) == {'lift'}
+    assert f'{found["rms"]["validation"]["all"]:.4f}' in (levers / 'README.md').read_text()
+    assert f'| {trained["achieved"]}/12 ({100 * trained["achieved"] / 12:.0f}%) |' in (levers / 'README.md').read_text()
     r = mtrnn_lang(*args, '--only', 'nosuch', env=ros_env, timeout=60)
     assert r.returncode == 2 and 'no lever nosuch' in r.stdout, r.stdout
     (levers / 'other.yaml').write_text(f'# its own recording, not made\ndata: {tmp_path / "none"}\n')

@@ -23,7 +23,8 @@ at once per recipe, elsewhere. The table of all
 levers is written to LEVERS/README.md. A lever measured before (its JSON holds
 its YAML as it is) is not measured again; --again NAME trains and measures it
 anew, as does a lever whose YAML changed since its run folder was trained
-(RUNS/lever_NAME/lever.yaml).
+(RUNS/lever_NAME/lever.yaml). --trained also performs the combinations each
+lever was trained on (a lever measured before gets them from its run folder).
 Each lever takes minutes to an hour and more (the table gives its training time and the machine it ran on).
 """
 from __future__ import annotations
@@ -47,6 +48,10 @@ def add_arguments(parser):
     parser.add_argument('--only', nargs='+', metavar='NAME',
                         help='measure only these levers (file names without .yaml)')
     parser.add_argument('--again', nargs='+', default=[], metavar='NAME', help='train and measure these levers anew')
+    parser.add_argument('--trained', action='store_true',
+                        help='also perform the combinations each lever was trained on, at all six locations (378 '
+                             'actions, about 10 min a lever), into its JSON and the table; a lever measured before '
+                             'without them gets them from its run folder, not trained again')
     parser.add_argument('--table', action='store_true', help='only rewrite LEVERS/README.md from the JSON files')
 
 
@@ -62,6 +67,12 @@ def run(args) -> int:
     if not args.table:
         for name in args.only or names:
             if name not in args.again and measured(args.levers, name):
+                found = json.loads((args.levers / f'{name}.json').read_text())
+                if args.trained and 'trained' not in found:
+                    code = measure_trained(name, found, args)
+                    if code:
+                        return code
+                    continue
                 print(f'{name}: measured before ({args.levers / f"{name}.json"}); --again {name} trains and '
                       'measures it anew')
                 continue
@@ -140,6 +151,29 @@ def measure(name: str, args) -> int:
     physics = found['own_predictions']
     print(f'{name}: validation {physics["achieved"]}/{physics["total"]}, with measured feedback '
           f'{found["feedback"]["achieved"]}/{found["feedback"]["total"]}', flush=True)
+    return measure_trained(name, found, args) if args.trained else 0
+
+
+def measure_trained(name: str, found: dict, args) -> int:
+    """The trained combinations of lever ``name`` (its run folder's network) performed in physics at all six
+    locations, on its own predictions, into ``found`` (its JSON, rewritten) as 'trained'."""
+    from . import evaluate, options
+    run_dir, log = args.runs / f'lever_{name}', args.runs / f'lever_{name}.log'
+    if not (run_dir / 'run.json').exists():
+        print(f'error: lever {name} was measured, but {run_dir} holds its network no more: --again {name} '
+              'trains it anew')
+        return 2
+    report = args.runs / f'lever_{name}_trained.json'
+    print(f'{name}: trained combinations in physics ...', flush=True)
+    with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        code = evaluate.run(options(evaluate, run=run_dir, data=Path(found['data']), physics='trained',
+                                    no_held_out=True, json=report))
+    if code:
+        print(f'error: evaluating {name} failed ({log})')
+        return code
+    found['trained'] = json.loads(report.read_text())['physics']['trained']
+    (args.levers / f'{name}.json').write_text(json.dumps(found, indent=1) + '\n')
+    print(f'{name}: trained {found["trained"]["achieved"]}/{found["trained"]["total"]}', flush=True)
     return 0
 
 
@@ -270,13 +304,14 @@ def write_table(folder: Path, names: list[str]) -> None:
     for name in sorted(names, key=lambda n: (n != 'baseline', n)):
         path = folder / f'{name}.json'
         if not path.exists():
-            rows.append(f'| {name} | {description(folder / f"{name}.yaml")} | not measured yet | | | | | |')
+            rows.append(f'| {name} | {description(folder / f"{name}.yaml")} | not measured yet | | | | | | |')
             continue
         r = json.loads(path.read_text())
         own, fed = r['own_predictions'], r['feedback']
         why = own.get('failures', {})
         failed = ' / '.join(str(why.get(k, '?')) for k in ('wrong verb', 'wrong place', 'near miss'))
-        rows.append(f'| {name} | {r["changes"]} | {rate(own)} | {failed} | {rate(fed)} | '
+        trained = rate(r['trained']) if 'trained' in r else ''
+        rows.append(f'| {name} | {r["changes"]} | {rate(own)} | {failed} | {rate(fed)} | {trained} | '
                     f'{r["rms"]["validation"]["all"]:.4f} | {r["rms"]["trained"]["all"]:.4f} | '
                     f'{r["epoch"]} of {r["training"]["epochs"]}, {r["training"]["seconds"] / 60:.0f} min'
                     f'{where(r["training"].get("machine"))} |')
@@ -291,13 +326,15 @@ def write_table(folder: Path, names: list[str]) -> None:
         'the network running on its own predictions (as the paper) or with the measured joints fed back as its',
         'input; why the others failed as `evaluate` tells it (wrong verb: another verb\'s criterion held; wrong',
         'place: the hand never within 3 cm of the object; near miss: the rest).',
+        'Trained: the share of the combinations it was trained on, at the six locations, that achieved their',
+        'effect on its own predictions (`levers --trained`; blank where not measured).',
         'RMS is the closed-loop trajectory error in normalised joint units. The held-out set is not',
         'measured here. Training time is wall time on the machine that ran it (named where it was kept; 2 cores,',
         'other work beside it).',
         '',
         '| lever | change | physics, own predictions | failed: wrong verb / wrong place / near miss | '
-        'physics, measured feedback | validation RMS | trained RMS | epoch kept, time |',
-        '|---|---|---|---|---|---|---|---|',
+        'physics, measured feedback | trained | validation RMS | trained RMS | epoch kept, time |',
+        '|---|---|---|---|---|---|---|---|---|',
         *rows,
         '',
     ])
