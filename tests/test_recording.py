@@ -82,7 +82,12 @@ def test_the_commanded_series_is_the_teachers_targets_which_the_measured_joints_
     from som_codec.layout import MODALITIES
     bag = sorted((dataset_dir / 'bags').glob('[0-9]*'))[0]
     trajectories = [msg for topic, _, msg in read_bag(bag) if topic == '/joint_trajectory']
+    states = [msg for topic, _, msg in read_bag(bag) if topic == '/joint_states']
     assert len(trajectories) == 100 and len(trajectories[0].joint_names) == 35   # torso and arms: no head
+    # Tick k's target is due at the end of tick k, where the joint state it led to is stamped.
+    due = [m.points[0].time_from_start for m in trajectories]
+    assert [(d.sec, d.nanosec) for d in due] == [(s.header.stamp.sec, s.header.stamp.nanosec) for s in states]
+    assert all((m.header.stamp.sec, m.header.stamp.nanosec) == (0, 0) for m in trajectories)
     measured, commanded = load(dataset_dir), load(dataset_dir, joints='commanded')
     assert measured.bags == commanded.bags
     motor, rest = MODALITIES['motor'], slice(0, MODALITIES['motor'].start)   # command and head are the same
@@ -96,17 +101,22 @@ def test_the_commanded_series_is_the_teachers_targets_which_the_measured_joints_
     old = tmp_path / 'old'                          # bags recorded before the targets were: a clear error
     import shutil
     shutil.copytree(dataset_dir, old)
-    for mcap in (old / 'bags').glob('*/*.mcap'):
-        writer_bag = mcap.parent
+    for name in commanded.bags[1:]:                # all but the first lose their targets
+        writer_bag = old / name
         kept = [(t, s, m) for t, s, m in read_bag(writer_bag) if t != '/joint_trajectory']
         shutil.rmtree(writer_bag)
         w = BagWriter(writer_bag)
         for t, s, m in kept:
             w.write_msg(t, m, s)
         w.close()
-    stale = load(old, joints='commanded', quiet=True)      # each bag named and skipped, saying why
-    assert len(stale) == 0 and len(stale.skipped) == 8
-    assert all('record them again' in why for _, why in stale.skipped)
+    stale = load(old, joints='commanded', quiet=True)      # each such bag skipped, saying why
+    assert len(stale) == 1 and len(stale.skipped) == 7 and stale.bags == commanded.bags[:1]
+    assert all('recorded before' in why for _, why in stale.skipped)
+    shutil.rmtree(old / commanded.bags[0])        # none has them: what to do, said once
+    (old / 'manifest.jsonl').write_text(''.join(line + '\n' for line in (old / 'manifest.jsonl').read_text()
+                                                .splitlines() if commanded.bags[0] not in line))
+    with pytest.raises(ValueError, match=r'7 of the bags .* hold no commanded targets.*record --out NEW'):
+        load(old, joints='commanded', quiet=True)
     with pytest.raises(ValueError, match='joints is one of'):
         load(dataset_dir, joints='desired')
 

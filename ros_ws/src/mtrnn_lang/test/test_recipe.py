@@ -255,3 +255,30 @@ def test_the_motor_code_comes_from_the_yaml_and_a_run_folder_of_another_code_is_
     with pytest.raises(ValueError, match='input_noise codes its drift on the one 2-D motor map'):
         prepare(tmp_path / 'noisy', _steps(), NETWORK, dict(TRAINING, input_noise=0.02), codec_config=factorised,
                 log=None)
+
+
+def test_a_run_folder_of_the_other_joint_series_is_refused_and_an_old_checkpoint_learned_the_measured(tmp_path):
+    import torch
+
+    from mtrnn_lang.learning.checkpoint import CHECKPOINT, trained_joints
+    run = prepare(tmp_path, _steps(), NETWORK, TRAINING, codec_config=SMALL, log=None)
+    fit(run, tmp_path, progress=False, log=None)
+    assert Codec.load(tmp_path / CODEC).meta['joints'] == 'measured'
+    with pytest.raises(SplitMismatch, match='fitted on the measured joints; this run learns the commanded'):
+        prepare(tmp_path, _steps(), NETWORK, dict(TRAINING, joints='commanded'), codec_config=SMALL, log=None)
+    # A checkpoint (and a codec) written before there was a choice learned the measured joints: resuming it on
+    # the commanded ones would make one training of two series.
+    state = torch.load(tmp_path / CHECKPOINT, map_location='cpu', weights_only=True)
+    del state['train_config']['joints']
+    torch.save(state, tmp_path / CHECKPOINT)
+    assert trained_joints(state) == 'measured'
+    codec = Codec.load(tmp_path / CODEC)
+    del codec.meta['joints']
+    codec.save(tmp_path / CODEC)
+    again = prepare(tmp_path, _steps(), NETWORK, dict(TRAINING, epochs=3), codec_config=SMALL, log=None)
+    assert fit(again, tmp_path, resume=True, progress=False, log=None)[-1]['epoch'] == 3
+    (tmp_path / CODEC).unlink()
+    other = prepare(tmp_path, _steps(), NETWORK, dict(TRAINING, epochs=4, joints='commanded'), codec_config=SMALL,
+                    log=None)
+    with pytest.raises(RecipeMismatch, match="joints 'measured', now 'commanded'"):
+        fit(other, tmp_path, resume=True, progress=False, log=None)

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..demos.dataset import JOINTS
+
 
 def add_arguments(parser):
     sub = parser.add_subparsers(dest='action', metavar='ACTION', required=True)
@@ -30,7 +32,7 @@ def add_arguments(parser):
                            'prints for a network)')
     sens.add_argument('--nouns', nargs='+', help='only these nouns (default: all)')
     sens.add_argument('--locations', type=int, nargs='+', help='only these locations (default: all six)')
-    sens.add_argument('--joints', choices=['measured', 'commanded'], default='measured',
+    sens.add_argument('--joints', choices=JOINTS, default='measured',
                       help='which series is replayed as the targets: measured, the joints after each tick (what a '
                            'network trained with joints: measured learns), or commanded, the teacher\'s own targets '
                            '(default: measured)')

@@ -64,7 +64,14 @@ def run(args) -> int:
         info = json.loads((args.run / 'run.json').read_text())
     out = output_dir(args.run)
     d = dictionary.load(info['dataset'])
-    ds = load(args.data, d, joints=trained_joints(state))   # the demonstrations as the network learned them
+    try:
+        ds = load(args.data, d, joints=trained_joints(state))   # the demonstrations as the network learned them
+    except ValueError as exc:                                    # e.g. commanded joints from bags without them
+        print(f'error: {exc}')
+        return 2
+    if not len(ds):
+        print(f'error: no usable demonstrations in {args.data} for the {info["dataset"]} dictionary')
+        return 2
     validation = {tuple(p) for p in info.get('validation_pairs', [])}
     rest, te = ds.split(holdout.resolve(info['holdout'], d))
     tr, va = rest.split(validation)

@@ -69,9 +69,8 @@ def run(args) -> int:
             if name not in args.again and measured(args.levers, name):
                 found = json.loads((args.levers / f'{name}.json').read_text())
                 if args.trained and 'trained' not in found:
-                    code = measure_trained(name, found, args)
-                    if code:
-                        return code
+                    if measure_trained(name, found, args) and args.only:
+                        return 2
                     continue
                 print(f'{name}: measured before ({args.levers / f"{name}.json"}); --again {name} trains and '
                       'measures it anew')
@@ -159,19 +158,22 @@ def measure_trained(name: str, found: dict, args) -> int:
     locations, on its own predictions, into ``found`` (its JSON, rewritten) as 'trained'."""
     from . import evaluate, options
     run_dir, log = args.runs / f'lever_{name}', args.runs / f'lever_{name}.log'
-    if not (run_dir / 'run.json').exists():
-        print(f'error: lever {name} was measured, but {run_dir} holds its network no more: --again {name} '
-              'trains it anew')
+    recorded = run_dir / LEVER_FILE
+    if not (run_dir / 'run.json').exists() or not recorded.exists() or recorded.read_text() != found['config']:
+        print(f'{name}: {run_dir} holds its network no more (or another lever\'s): no trained figures; '
+              f'--again {name} trains it anew')
         return 2
     report = args.runs / f'lever_{name}_trained.json'
     print(f'{name}: trained combinations in physics ...', flush=True)
     with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = evaluate.run(options(evaluate, run=run_dir, data=Path(found['data']), physics='trained',
-                                    no_held_out=True, json=report))
-    if code:
-        print(f'error: evaluating {name} failed ({log})')
-        return code
-    found['trained'] = json.loads(report.read_text())['physics']['trained']
+        code = evaluate.run(options(evaluate, run=run_dir, data=Path(found.get('data', args.data)),
+                                    physics='trained', no_held_out=True, json=report))
+    result = json.loads(report.read_text()) if not code else {}
+    if code or 'trained' not in result.get('physics', {}) or result['epoch'] != found['epoch']:
+        print(f'error: evaluating {name}\'s trained combinations failed, or its run folder holds another epoch '
+              f'than its figures ({log}); --again {name} trains and measures it anew')
+        return code or 2
+    found['trained'] = result['physics']['trained']
     (args.levers / f'{name}.json').write_text(json.dumps(found, indent=1) + '\n')
     print(f'{name}: trained {found["trained"]["achieved"]}/{found["trained"]["total"]}', flush=True)
     return 0
@@ -326,14 +328,14 @@ def write_table(folder: Path, names: list[str]) -> None:
         'the network running on its own predictions (as the paper) or with the measured joints fed back as its',
         'input; why the others failed as `evaluate` tells it (wrong verb: another verb\'s criterion held; wrong',
         'place: the hand never within 3 cm of the object; near miss: the rest).',
-        'Trained: the share of the combinations it was trained on, at the six locations, that achieved their',
-        'effect on its own predictions (`levers --trained`; blank where not measured).',
+        '"Physics, trained" is the share of the combinations it was trained on, at the six locations, that',
+        'achieved their effect on its own predictions (`levers --trained`; blank where not measured).',
         'RMS is the closed-loop trajectory error in normalised joint units. The held-out set is not',
         'measured here. Training time is wall time on the machine that ran it (named where it was kept; 2 cores,',
         'other work beside it).',
         '',
         '| lever | change | physics, own predictions | failed: wrong verb / wrong place / near miss | '
-        'physics, measured feedback | trained | validation RMS | trained RMS | epoch kept, time |',
+        'physics, measured feedback | physics, trained | validation RMS | trained RMS | epoch kept, time |',
         '|---|---|---|---|---|---|---|---|---|',
         *rows,
         '',

@@ -173,6 +173,15 @@ def recorded_rows(path: Path, d: Dictionary) -> tuple[list[dict], list[str]]:
 JOINTS = ('measured', 'commanded')   # which series a sequence's torso and arm joints are (TrainConfig.joints)
 
 
+class NoTargets(ValueError):
+    """A bag without the teacher's commanded targets: recorded before `record` kept them."""
+
+
+def check_joints(joints: str) -> None:
+    if joints not in JOINTS:
+        raise ValueError(f'joints is one of {", ".join(JOINTS)}, not {joints!r}')
+
+
 def read_joint_states(path: Path, joints: str = 'measured') -> np.ndarray:
     """(100, 41) joint positions in MOTOR_JOINTS order from a `mtrnn-lang record` bag; raises ValueError if
     unusable. ``joints``: measured, the /joint_states the simulator reported after each tick; or commanded,
@@ -182,15 +191,15 @@ def read_joint_states(path: Path, joints: str = 'measured') -> np.ndarray:
     from som_codec import layout
 
     from .bags import read_bag
-    if joints not in JOINTS:
-        raise ValueError(f'joints is one of {", ".join(JOINTS)}, not {joints!r}')
+    check_joints(joints)
     rows, targets = [], []
     topics = [Topic.JOINT_STATES] + ([Topic.JOINT_TRAJECTORY] if joints == 'commanded' else [])
     for topic, _, msg in read_bag(path, topics):
         if Topic.matches(topic, Topic.JOINT_TRAJECTORY):
-            if list(msg.joint_names) != list(layout.MOTOR) or len(msg.points) != 1:
+            named = dict(zip(msg.joint_names, msg.points[0].positions)) if len(msg.points) == 1 else {}
+            if any(m not in named for m in layout.MOTOR):
                 raise ValueError('its joint_trajectory is not one point of the 35 torso and arm joints a tick')
-            targets.append(np.asarray(msg.points[0].positions, dtype=np.float64))
+            targets.append([named[m] for m in layout.MOTOR])
             continue
         index = {n: i for i, n in enumerate(msg.name)}
         missing = [n for n in MOTOR_JOINTS if n not in index]
@@ -201,10 +210,11 @@ def read_joint_states(path: Path, joints: str = 'measured') -> np.ndarray:
         raise ValueError(f'{len(rows)} joint states, need {STEPS} (truncated?)')
     out = np.asarray(rows[:STEPS], dtype=np.float64)
     if joints == 'commanded':
+        if not targets:
+            raise NoTargets('no commanded targets (/joint_trajectory): recorded before `record` kept them')
         if len(targets) < STEPS:
-            raise ValueError(f'{len(targets)} commanded targets (joint_trajectory), need {STEPS}: bags recorded '
-                             'before the recorder wrote them hold only measured joints; record them again')
-        out[:, len(MOTOR_JOINTS) - len(layout.MOTOR):] = np.asarray(targets[:STEPS])
+            raise ValueError(f'{len(targets)} commanded targets, need {STEPS} (truncated?)')
+        out[:, [MOTOR_JOINTS.index(m) for m in layout.MOTOR]] = np.asarray(targets[:STEPS], dtype=np.float64)
     return out
 
 
@@ -220,8 +230,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
 
     from ..language import dictionary as dictionaries
     folder = Path(folder)
-    if joints not in JOINTS:
-        raise ValueError(f'joints is one of {", ".join(JOINTS)}, not {joints!r}')
+    check_joints(joints)
     if not folder.is_dir():
         raise FileNotFoundError(f'{folder}: no such dataset folder; record one with `mtrnn-lang record --out {folder}`')
     d = dictionary or dictionaries.load('9x9')
@@ -233,12 +242,17 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
     if not quiet:
         for bag, why in skipped:
             print(f'skipping {bag}: {why}', file=sys.stderr)
+    untargeted = []
     for row in rows:
         path = folder / row['bag']
         if row['verb'] not in d.verbs or row['noun'] not in d.nouns:
             continue  # not a combination of this dictionary (e.g. 3x3 from the 9x9 recording)
         try:
             series = row['joints'] if 'joints' in row else read_joint_states(path, joints)
+        except NoTargets as exc:          # told once, below, not bag by bag
+            skipped.append((str(path), str(exc)))
+            untargeted.append(path)
+            continue
         except Exception as exc:  # noqa: BLE001 - any unreadable bag is reported and skipped
             skipped.append((str(path), str(exc)))
             if not quiet:
@@ -248,6 +262,14 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
         # Contact can push a finger a little past its stop; the data stay within the limits.
         steps.append(np.clip(normalise(np.concatenate([language, series], axis=1)), 0.0, 1.0))
         keep.append(row)
+    if untargeted:
+        advice = (f'{len(untargeted)} of the bags in {folder} hold no commanded targets (recorded before `record` '
+                  'kept them): record into a new folder (`mtrnn-lang record --out NEW`), or learn the measured '
+                  'joints (joints: measured)')
+        if not steps:
+            raise ValueError(advice)
+        if not quiet:
+            print(f'skipping {advice}', file=sys.stderr)
     arr = np.asarray(steps, dtype=np.float32).reshape(-1, STEPS, STEP_DIM)
     verbs_sorted = sorted(d.verbs, key=d.verbs.get)
     nouns_sorted = sorted(d.nouns, key=d.nouns.get)

@@ -3,7 +3,7 @@
 Each bag holds what the graph would carry during the demonstration, with
 simulation-time stamps: /command (the spoken-style text) and
 /semantic_command and an OK /command_status at the start, then each 50 ms
-tick /clock, /joint_states, the torso and arm targets the teacher commanded
+tick /clock, /joint_states, the torso and arm targets sent for the tick
 (/joint_trajectory, one point due at the tick's end), /objects/<noun>/pose, and the tracker's
 /tracker/target and /tracker/fixated at 10 Hz. The bag's custom metadata carries
 verb, noun, location, index, seed and whether the verb's effect was achieved;
@@ -197,7 +197,7 @@ class Recorder:
         def stamp():
             t = sim.time - t0[0]
             ns = int(round(t * 1e9))
-            return ns, message('builtin_interfaces/msg/Time', sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            return ns, message('builtin_interfaces/msg/Time', **seconds(ns))
 
         def on_start():
             t0[0] = sim.time
@@ -219,9 +219,10 @@ class Recorder:
             write(Topic.JOINT_STATES, message(
                 'sensor_msgs/msg/JointState', header=message('std_msgs/msg/Header', stamp=st),
                 name=list(MOTOR_JOINTS), position=q, velocity=qd), ns)
-            # The torso and arm targets the demonstrator commanded for this tick, as a controller publishes
-            # them (the tracker owns the head): what `train` learns with TrainConfig.joints = commanded.
-            due = message('builtin_interfaces/msg/Duration', sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+            # The torso and arm targets sent for this tick (the teacher's; in a DAgger bag the lead network's
+            # before the hand-over), due at the tick's end from the start of the action (header stamp 0, the
+            # bag's own time line); the tracker owns the head. What `train` learns with joints: commanded.
+            due = message('builtin_interfaces/msg/Duration', **seconds(ns))
             write(Topic.JOINT_TRAJECTORY, message(
                 'trajectory_msgs/msg/JointTrajectory', header=message('std_msgs/msg/Header'),
                 joint_names=list(layout.MOTOR), points=[message(
@@ -260,6 +261,11 @@ class Recorder:
 
 
 OK = 0   # diagnostic_msgs/DiagnosticStatus.OK
+
+
+def seconds(ns: int) -> dict:
+    """A builtin_interfaces Time's or Duration's fields for ``ns`` nanoseconds."""
+    return {'sec': ns // 1_000_000_000, 'nanosec': ns % 1_000_000_000}
 
 
 def point(p):

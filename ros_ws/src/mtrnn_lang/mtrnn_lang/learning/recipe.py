@@ -75,6 +75,10 @@ RESUMABLE_CHANGES = ('epochs', 'patience', 'stop_relative', 'paper_stop', 'valid
                      'precision', 'device')
 
 
+#: TrainConfig fields added since checkpoints were first written, with what the checkpoints without them did.
+BEFORE_THE_FIELD = {'joints': 'measured'}
+
+
 def check_recipe(state: dict, prepared: 'Prepared', what: Path) -> None:
     """Refuse to resume checkpoint ``what`` (its dict ``state``) with another network or training recipe."""
     import json
@@ -86,6 +90,7 @@ def check_recipe(state: dict, prepared: 'Prepared', what: Path) -> None:
     # context layer (n_slow 0), so its checkpoint's sizes differ from the reference's by design.
     differ = [f'{k} {trained_net[k]!r}, now {v!r}' for k, v in prepared.model.config.as_dict().items()
               if k in trained_net and not same(trained_net[k], v)]
+    trained = {**BEFORE_THE_FIELD, **trained}   # a field a checkpoint lacks had its value of then
     differ += [f'{k} {trained[k]!r}, now {v!r}' for k, v in prepared.train.__dict__.items()
                if k not in RESUMABLE_CHANGES and k in trained and not same(trained[k], v)]
     if differ:
@@ -116,9 +121,10 @@ def _pairs(pairs) -> str:
     return '[' + ', '.join(f'{v} {n}' for v, n in pairs) + ']' if pairs else 'none'
 
 
-def codec_for(out: Path, steps: np.ndarray, config=None, log=print, split: dict | None = None):
-    """OUT/codec.npz if it exists (for the same ``split``), else the three SOMs fitted on ``steps``
-    (N, T, 43) and saved there with the split they were fitted for."""
+def codec_for(out: Path, steps: np.ndarray, config=None, log=print, split: dict | None = None,
+              joints: str = 'measured'):
+    """OUT/codec.npz if it exists (for the same ``split`` and joint series ``joints``), else the three SOMs
+    fitted on ``steps`` (N, T, 43) and saved there with the split and the series they were fitted for."""
     from som_codec.codec import Codec
     split = split or split_of()
     path = Path(out) / CODEC
@@ -130,13 +136,17 @@ def codec_for(out: Path, steps: np.ndarray, config=None, log=print, split: dict 
             if asked is not None and mine != asked:
                 raise SplitMismatch(f'{path} codes the {modality} {mine}; this run asks for {asked}: use a new '
                                     '--out folder or delete it')
+        fitted = codec.meta.get('joints', BEFORE_THE_FIELD['joints'])
+        if fitted != joints:
+            raise SplitMismatch(f'{path} was fitted on the {fitted} joints; this run learns the {joints} ones: use '
+                                'a new --out folder or delete it')
         if log:
             log(f'reusing SOMs from {path}')
         return codec
     if log:
         log(f'training SOMs on {len(steps)} sequences ...')
     codec = Codec.fit(steps, config, log=log)
-    codec.meta['split'] = split
+    codec.meta['split'], codec.meta['joints'] = split, joints
     codec.save(path)
     return codec
 
@@ -161,7 +171,7 @@ def prepare(out: Path, steps: np.ndarray, network: dict | None = None, training:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     split = split or split_of()
-    codec = codec_for(out, steps, codec_config, log, split)
+    codec = codec_for(out, steps, codec_config, log, split, (training or {}).get('joints', 'measured'))
     fields = dict(network or {})
     fields['io_groups'] = codec.softmax_groups
     fields['command_groups'] = len(codec.soms['language'].softmax_groups)
