@@ -92,6 +92,10 @@ def test_the_commanded_series_is_the_teachers_targets_which_the_measured_joints_
     assert measured.bags == commanded.bags
     motor, rest = MODALITIES['motor'], slice(0, MODALITIES['motor'].start)   # command and head are the same
     np.testing.assert_array_equal(measured.steps[..., rest], commanded.steps[..., rest])
+    # Step k is tick k's target, as step k of the measured series is the joints after tick k.
+    i = commanded.bags.index(f'bags/{bag.name}')
+    sent = np.array([m.points[0].positions for m in trajectories])
+    np.testing.assert_allclose(commanded.raw()[i][:, motor], sent, atol=1e-5)
     gap = np.abs(measured.steps[..., motor] - commanded.steps[..., motor])
     assert 1e-4 < gap.mean() < 0.05, gap.mean()       # the arm follows its targets, a little behind
     lift = [i for i, v in enumerate(commanded.verbs) if v == 'lift']

@@ -185,8 +185,10 @@ def check_joints(joints: str) -> None:
 def read_joint_states(path: Path, joints: str = 'measured') -> np.ndarray:
     """(100, 41) joint positions in MOTOR_JOINTS order from a `mtrnn-lang record` bag; raises ValueError if
     unusable. ``joints``: measured, the /joint_states the simulator reported after each tick; or commanded,
-    the torso and arm targets the teacher sent for each tick (its /joint_trajectory), with the measured head
-    (the tracker's, which no controller commands)."""
+    the torso and arm targets the teacher sent (its /joint_trajectory) with the measured head (the tracker's,
+    which no controller commands). Step k of either is tick k's: the joints after it, or its target. A
+    controller sends step k during tick k - 1 (control.physics.perform; the node's step k is due at that
+    tick's end), a tick ahead of the teacher's own timing for the commanded series."""
     from icub_sim_bridge.joints import MOTOR_JOINTS
     from som_codec import layout
 
