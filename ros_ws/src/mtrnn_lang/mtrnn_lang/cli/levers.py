@@ -87,7 +87,7 @@ def measure(name: str, args) -> int:
     """Train lever ``name`` with the `make train` recipe, then perform the validation combinations."""
     from ..experiments.paper import machine
     from ..learning.training import training_summary
-    from . import evaluate, options, train
+    from . import options, train
     run_dir = args.runs / f'lever_{name}'
     log = args.runs / f'lever_{name}.log'
     config = args.levers / f'{name}.yaml'
@@ -135,9 +135,7 @@ def measure(name: str, args) -> int:
         report = args.runs / f'lever_{name}{"_feedback" if feedback else ""}.json'
         print(f'{name}: validation combinations in physics{" with measured feedback" if feedback else ""} ...',
               flush=True)
-        with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            code = evaluate.run(options(evaluate, run=run_dir, data=data, physics='validation', feedback=feedback,
-                                        no_held_out=True, json=report))
+        code = evaluated(log, run=run_dir, data=data, physics='validation', feedback=feedback, json=report)
         if code:
             print(f'error: evaluating {name} failed ({log})')
             return code
@@ -153,10 +151,16 @@ def measure(name: str, args) -> int:
     return measure_trained(name, found, args) if args.trained else 0
 
 
+def evaluated(log: Path, **fields) -> int:
+    """`evaluate --no-held-out` with ``fields``, its output appended to ``log``; its exit code."""
+    from . import evaluate, options
+    with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        return evaluate.run(options(evaluate, no_held_out=True, **fields))
+
+
 def measure_trained(name: str, found: dict, args) -> int:
     """The trained combinations of lever ``name`` (its run folder's network) performed in physics at all six
     locations, on its own predictions, into ``found`` (its JSON, rewritten) as 'trained'."""
-    from . import evaluate, options
     run_dir, log = args.runs / f'lever_{name}', args.runs / f'lever_{name}.log'
     recorded = run_dir / LEVER_FILE
     if not (run_dir / 'run.json').exists() or not recorded.exists() or recorded.read_text() != found['config']:
@@ -165,9 +169,7 @@ def measure_trained(name: str, found: dict, args) -> int:
         return 2
     report = args.runs / f'lever_{name}_trained.json'
     print(f'{name}: trained combinations in physics ...', flush=True)
-    with open(log, 'a') as out, contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-        code = evaluate.run(options(evaluate, run=run_dir, data=Path(found.get('data', args.data)),
-                                    physics='trained', no_held_out=True, json=report))
+    code = evaluated(log, run=run_dir, data=Path(found.get('data', args.data)), physics='trained', json=report)
     result = json.loads(report.read_text()) if not code else {}
     if code or 'trained' not in result.get('physics', {}) or result['epoch'] != found['epoch']:
         print(f'error: evaluating {name}\'s trained combinations failed, or its run folder holds another epoch '

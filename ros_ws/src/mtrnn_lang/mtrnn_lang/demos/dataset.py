@@ -244,7 +244,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
     if not quiet:
         for bag, why in skipped:
             print(f'skipping {bag}: {why}', file=sys.stderr)
-    untargeted = []
+    untargeted = 0
     for row in rows:
         path = folder / row['bag']
         if row['verb'] not in d.verbs or row['noun'] not in d.nouns:
@@ -253,7 +253,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
             series = row['joints'] if 'joints' in row else read_joint_states(path, joints)
         except NoTargets as exc:          # told once, below, not bag by bag
             skipped.append((str(path), str(exc)))
-            untargeted.append(path)
+            untargeted += 1
             continue
         except Exception as exc:  # noqa: BLE001 - any unreadable bag is reported and skipped
             skipped.append((str(path), str(exc)))
@@ -265,7 +265,7 @@ def load(folder: str | Path, dictionary: Dictionary | None = None, quiet: bool =
         steps.append(np.clip(normalise(np.concatenate([language, series], axis=1)), 0.0, 1.0))
         keep.append(row)
     if untargeted:
-        advice = (f'{len(untargeted)} of the bags in {folder} hold no commanded targets (recorded before `record` '
+        advice = (f'{untargeted} of the bags in {folder} hold no commanded targets (recorded before `record` '
                   'kept them): record into a new folder (`mtrnn-lang record --out NEW`), or learn the measured '
                   'joints (joints: measured)')
         if not steps:
