@@ -187,6 +187,11 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert log[:3] == (runs / 'lever_small' / 'train_log.csv').read_text().splitlines() and len(log) == 5
     info = json.loads((runs / 'lever_longer' / 'run.json').read_text())
     assert info['mtrnn']['n_fast'] == 10 and info['keep'] == 'last' and info['train']['patience'] == 0   # small's
+    # An ensemble of networks trained with `keep: last` is its own network (RUN/best.pt), found by evaluate.
+    (levers / 'both_last.yaml').write_text('# the last two as one\nmembers: [longer, small]\nkeep: last\n')
+    r = mtrnn_lang(*args, '--only', 'both_last', env=ros_env, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert json.loads((levers / 'both_last.json').read_text())['own_predictions']['total'] == 6
     (levers / 'typo.yaml').write_text('# a typo\nn_fast: 8\nkeep: Last\n')
     r = mtrnn_lang(*args, '--only', 'typo', env=ros_env, timeout=60)
     assert r.returncode == 2 and "keep is best or last, not 'Last'" in r.stdout, r.stdout

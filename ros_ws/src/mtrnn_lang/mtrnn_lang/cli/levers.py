@@ -261,7 +261,8 @@ def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
     else:
         print(f'{name}: the {keep} network of {base} into {run_dir} ...', flush=True)
         ship_checkpoint(checkpoints[0], run_dir / BEST)
-    (run_dir / 'run.json').write_text(json.dumps(infos[0], indent=1) + '\n')
+    # the network made is RUN/best.pt, whichever of the members' checkpoints it was made from
+    (run_dir / 'run.json').write_text(json.dumps({**infos[0], 'keep': 'best'}, indent=1) + '\n')
     (run_dir / LEVER_FILE).write_text((args.levers / f'{name}.yaml').read_text())
     trained = [json.loads((args.levers / f'{m}.json').read_text())['training'] for m in names]
     summary = {'epochs': '+'.join(str(t['epochs']) for t in trained),
