@@ -187,11 +187,17 @@ def test_levers_measure_a_recipe_change_on_validation_only_and_tabulate_it(tmp_p
     assert log[:3] == (runs / 'lever_small' / 'train_log.csv').read_text().splitlines() and len(log) == 5
     info = json.loads((runs / 'lever_longer' / 'run.json').read_text())
     assert info['mtrnn']['n_fast'] == 10 and info['keep'] == 'last' and info['train']['patience'] == 0   # small's
-    # An ensemble of networks trained with `keep: last` is its own network (RUN/best.pt), found by evaluate.
+    # An ensemble of networks trained with `keep: last` is its own network (RUN/best.pt), found by evaluate,
+    # though the run.json it borrows is its first member's (longer's, trained with keep: last).
     (levers / 'both_last.yaml').write_text('# the last two as one\nmembers: [longer, small]\nkeep: last\n')
     r = mtrnn_lang(*args, '--only', 'both_last', env=ros_env, timeout=600)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert json.loads((levers / 'both_last.json').read_text())['own_predictions']['total'] == 6
+    both_last = json.loads((levers / 'both_last.json').read_text())
+    assert both_last['own_predictions']['total'] == 6 and both_last['training']['keep'] == 'last'
+    assert json.loads((runs / 'lever_both_last' / 'run.json').read_text())['keep'] == 'best'
+    (levers / 'of_both.yaml').write_text('# an ensemble\'s last network\ntrained_as: both\nkeep: last\n')
+    r = mtrnn_lang(*args, '--only', 'of_both', env=ros_env, timeout=60)
+    assert r.returncode == 2 and 'both kept no network at the end of a training of its own' in r.stdout, r.stdout
     (levers / 'typo.yaml').write_text('# a typo\nn_fast: 8\nkeep: Last\n')
     r = mtrnn_lang(*args, '--only', 'typo', env=ros_env, timeout=60)
     assert r.returncode == 2 and "keep is best or last, not 'Last'" in r.stdout, r.stdout

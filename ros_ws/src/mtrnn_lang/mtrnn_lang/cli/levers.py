@@ -254,7 +254,14 @@ def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
     if run_dir.exists():
         shutil.rmtree(run_dir)          # made anew from the trainings, never resumed
     run_dir.mkdir(parents=True)
-    checkpoints = [r / CHECKPOINT if keep == 'last' else selected(r) for r in runs]
+    # the YAML's keep, whichever network each member's own training kept
+    checkpoints = [r / CHECKPOINT if keep == 'last' else r / BEST if (r / BEST).exists() else selected(r)
+                   for r in runs]
+    absent = [m for m, c in zip(names, checkpoints) if not c.exists()]
+    if absent:
+        print(f'error: lever {name}: {", ".join(absent)} kept no network at the end of a training of its own '
+              f'(made of other levers\' networks?); take their last networks (keep: last) from the levers trained')
+        return 2, {}
     if members is not None:
         print(f'{name}: the ensemble of {", ".join(names)} ({keep} networks) into {run_dir} ...', flush=True)
         save_ensemble(checkpoints, run_dir / BEST)
