@@ -251,17 +251,17 @@ def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
         if (info['holdout'], info.get('validation_pairs')) != (infos[0]['holdout'], infos[0].get('validation_pairs')):
             print(f'error: lever {name}: {m} held out other combinations than {names[0]}')
             return 2, {}
-    if run_dir.exists():
-        shutil.rmtree(run_dir)          # made anew from the trainings, never resumed
-    run_dir.mkdir(parents=True)
     # the YAML's keep, whichever network each member's own training kept
     checkpoints = [r / CHECKPOINT if keep == 'last' else r / BEST if (r / BEST).exists() else selected(r)
                    for r in runs]
     absent = [m for m, c in zip(names, checkpoints) if not c.exists()]
-    if absent:
+    if absent:                          # checked before the old folder goes
         print(f'error: lever {name}: {", ".join(absent)} kept no network at the end of a training of its own '
-              f'(made of other levers\' networks?); take their last networks (keep: last) from the levers trained')
+              f'(made of other levers\' networks?); keep: last takes RUN/checkpoint.pt of levers that trained')
         return 2, {}
+    if run_dir.exists():
+        shutil.rmtree(run_dir)          # made anew from the trainings, never resumed
+    run_dir.mkdir(parents=True)
     if members is not None:
         print(f'{name}: the ensemble of {", ".join(names)} ({keep} networks) into {run_dir} ...', flush=True)
         save_ensemble(checkpoints, run_dir / BEST)
