@@ -252,8 +252,7 @@ def borrow(name: str, fields: dict, run_dir: Path, args) -> tuple[int, dict]:
             print(f'error: lever {name}: {m} held out other combinations than {names[0]}')
             return 2, {}
     # the YAML's keep, whichever network each member's own training kept
-    checkpoints = [r / CHECKPOINT if keep == 'last' else r / BEST if (r / BEST).exists() else selected(r)
-                   for r in runs]
+    checkpoints = [r / CHECKPOINT if keep == 'last' or not (r / BEST).exists() else r / BEST for r in runs]
     absent = [m for m, c in zip(names, checkpoints) if not c.exists()]
     if absent:                          # checked before the old folder goes
         print(f'error: lever {name}: {", ".join(absent)} kept no network at the end of a training of its own '
