@@ -167,6 +167,36 @@ def test_repeats_add_demonstrations_with_their_own_seeds_to_a_recording(dataset_
     r = record(out, '--verbs', 'lift', '--repeats', '0')
     assert r.returncode == 2 and 'at least 1' in r.stderr
 
+def test_redo_demonstrates_a_failed_demonstration_again_and_keeps_the_failed_bag_aside(tmp_path):
+    """record --redo N: a demonstration that failed its verb's criterion (the hammer's grasps at locations 0 and 2
+    fail with the teacher seeds a plain recording gives them) is performed again with a new seed until it is
+    achieved; on a folder recorded before, its failed bag is moved to bags/.superseded, not lost; the manifest
+    counts the tries, and a finished folder has nothing left to redo."""
+    out = tmp_path / 'demos'
+    args = ('--verbs', 'grasp', '--nouns', 'hammer', '--locations', '0', '2', '--workers', '1')
+    r = record(out, *args)
+    assert r.returncode == 0, r.stdout + r.stderr
+    first = {row['bag']: row for row in map(json.loads, (out / 'manifest.jsonl').read_text().splitlines())}
+    assert all(row['tries'] == 1 for row in first.values())
+    failed = [bag for bag, row in first.items() if not row['achieved']]
+    if not failed:
+        pytest.skip('both grasps succeeded with their first seeds on this machine: nothing to redo')
+    r = record(out, *args, '--redo', '4')
+    assert r.returncode == 0 and f'{len(failed)} failed before, done again' in r.stdout, r.stdout + r.stderr
+    rows = {row['bag']: row for row in map(json.loads, (out / 'manifest.jsonl').read_text().splitlines())}
+    assert rows.keys() == first.keys()
+    for bag in failed:
+        assert rows[bag]['tries'] >= 2 and rows[bag]['seed'] != first[bag]['seed']
+        assert rows[bag]['achieved'] or rows[bag]['tries'] == 5
+        assert (out / 'bags' / '.superseded' / bag.split('/')[1]).is_dir()   # the failed try, kept
+    assert 'took more than one try' in r.stdout
+    assert len(load(out)) == 2   # the superseded bag is not part of the dataset
+    r = record(out, *args, '--redo', '4')
+    assert r.returncode == 0 and '0 to go' in r.stdout, r.stdout
+    r = record(out, *args, '--redo', '-1')
+    assert r.returncode == 2 and '--redo' in r.stderr
+
+
 def test_record_rejects_unknown_words(tmp_path):
     r = record(tmp_path, '--verbs', 'fly')
     assert r.returncode == 2 and "unknown verb(s) ['fly']" in r.stderr

@@ -45,6 +45,7 @@ setup(
             'paper = mtrnn_lang.cli.paper',
             'docs = mtrnn_lang.cli.docs',
             'levers = mtrnn_lang.cli.levers',
+            'teacher = mtrnn_lang.cli.teacher',
             'adapt-speech = mtrnn_lang.cli.adapt_speech',
             'train-listener = mtrnn_lang.cli.train_listener',
         ],

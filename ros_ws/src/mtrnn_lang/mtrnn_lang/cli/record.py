@@ -26,6 +26,11 @@ def add_arguments(parser):
                         help='K demonstrations of each verb, noun and location, each with its own teacher seed '
                              '(timing, amplitude, tremor, object placement); the first is the one a single '
                              'recording makes, so a folder recorded before grows by the rest (default: 1)')
+    parser.add_argument('--redo', type=int, default=0, metavar='N',
+                        help='a demonstration that fails its verb\'s criterion is performed again with a new teacher '
+                             'seed, up to N times, as a human teacher does a botched one again; the last try is kept '
+                             'whatever it achieved, and the manifest counts the tries. On a folder recorded before, '
+                             'its failed bags are moved to bags/.superseded and demonstrated again (default: 0)')
     parser.add_argument('--dagger', type=Path, metavar='CHECKPOINT',
                         help="DAgger: the network of CHECKPOINT (e.g. runs/set1/best.pt) performs each combination it "
                              'was trained on, at every location, and the teacher takes over at each --hand-over tick '
@@ -72,6 +77,8 @@ def run(args) -> int:
         dagger_jobs,
         finished,
         jobs,
+        supersede,
+        superseded,
         write_manifest,
     )
     from ..language import dictionary
@@ -109,15 +116,25 @@ def run(args) -> int:
               f'{"on" if assist == "false" else "off"} (e.g. {other[0]}); record into another folder, or '
               f'{"drop" if assist == "false" else "add"} --no-grasp-assist to resume it', file=sys.stderr)
         return 2
-    todo = [j for j in todo_all if j.name not in done]
-    print(f'{len(todo_all)} demonstrations: {len(todo_all) - len(todo)} already recorded, {len(todo)} to go, '
-          f'{args.workers} worker(s) -> {args.out}')
+    if args.redo < 0:
+        print(f'error: --redo is how many times a failed demonstration is done again, not {args.redo}', file=sys.stderr)
+        return 2
+    # A failed bag with tries left is demonstrated again (it goes on from the tries it had); it is moved aside first.
+    tries = {name: int(meta.get('tries', 1)) for name, meta in done.items() if meta.get('achieved') == 'false'}
+    again = {j.name: tries[j.name] for j in todo_all if tries.get(j.name, args.redo + 1) <= args.redo}
+    for name in again:
+        supersede(args.out, name)
+    again.update(superseded(args.out, [j.name for j in todo_all if j.name not in done and j.name not in again]))
+    todo = [j for j in todo_all if j.name not in done or j.name in again]
+    print(f'{len(todo_all)} demonstrations: {len(todo_all) - len(todo)} already recorded, {len(todo)} to go'
+          + (f' ({len(again)} failed before, done again; their bags moved to bags/.superseded)' if again else '')
+          + f', {args.workers} worker(s) -> {args.out}')
     start = time.monotonic()
     failed = 0
     with tqdm(total=len(todo), unit='demo', dynamic_ncols=True) as bar:
         if args.workers <= 1:
             _init_worker(args.dictionary, args.dictionary_file, not args.no_grasp_assist, lead_controller)
-            results = (_record_in_worker((j, str(args.out))) for j in todo)
+            results = (_record_in_worker((j, str(args.out), args.redo, again.get(j.name, 0))) for j in todo)
             for row in results:
                 failed += not row['achieved']
                 bar.set_postfix(effect_failures=failed)
@@ -126,7 +143,8 @@ def run(args) -> int:
             with ProcessPoolExecutor(args.workers, initializer=_init_worker,
                                      initargs=(args.dictionary, args.dictionary_file,
                                                not args.no_grasp_assist, lead_controller)) as pool:
-                futures = [pool.submit(_record_in_worker, (j, str(args.out))) for j in todo]
+                futures = [pool.submit(_record_in_worker, (j, str(args.out), args.redo, again.get(j.name, 0)))
+                           for j in todo]
                 for fut in as_completed(futures):
                     row = fut.result()
                     failed += not row['achieved']
@@ -137,5 +155,9 @@ def run(args) -> int:
     achieved = sum(r['achieved'] for r in rows)
     print(f'recorded {len(todo)} in {minutes:.1f} min; {len(rows)} bags in {args.out}, '
           f'{achieved}/{len(rows)} achieved their verb\'s effect ({100 * achieved / max(len(rows), 1):.1f}%)')
+    redone = [r for r in rows if r['tries'] > 1]
+    if redone:
+        print(f'{len(redone)} demonstration(s) took more than one try, {sum(r["achieved"] for r in redone)} of them '
+              f'achieved in the end (the manifest\'s tries)')
     print_teacher_table(rows)
     return 0

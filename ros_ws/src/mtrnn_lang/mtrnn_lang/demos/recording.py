@@ -16,14 +16,14 @@ bags.message and serialise to the same bytes as the graph's rclpy messages.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from icub_sim_bridge.files import write_text_atomically
 from icub_sim_bridge.names import N_LOCATIONS, STEPS, Key, Node, Topic, sequence_index
 
 from ..language.dictionary import Dictionary
-from .bags import PARTIAL, BagWriter, bag_metadata, message
+from .bags import BagWriter, bag_metadata, message
 
 MANIFEST = 'manifest.jsonl'
 
@@ -49,6 +49,8 @@ class Job:
 
 
 REPEAT_SEED = 1_000_000   # repeat k's teacher seed is the first one's + k * this: every seed stays distinct
+REDO_SEED = 100_000_000   # a demonstration done again (record --redo) takes its seed + try * this
+SUPERSEDED = '.superseded'   # bags/.superseded/NAME: a failed bag that record --redo demonstrated again
 
 
 def jobs(dictionary: Dictionary, verbs=None, nouns=None, locations=None, seed: int = 0,
@@ -97,7 +99,7 @@ def finished(out: Path) -> dict[str, dict]:
     if not bags.is_dir():
         return done
     for path in sorted(bags.iterdir()):
-        if path.name == PARTIAL or not path.is_dir():
+        if path.name.startswith('.') or not path.is_dir():   # PARTIAL, SUPERSEDED
             continue
         try:
             meta = bag_metadata(path)
@@ -116,6 +118,7 @@ def write_manifest(out: Path) -> list[dict]:
                      'location': int(meta['location']), 'index': int(meta['index']),
                      'repeat': int(meta.get('repeat', 0)), 'seed': int(meta['seed']),
                      'lead': meta.get('lead', ''), 'hand_over': int(meta.get('hand_over', 0)),
+                     'tries': int(meta.get('tries', 1)),
                      'achieved': meta['achieved'] == 'true', 'effect': meta.get('effect', ''),
                      'held': meta.get('held') == 'true', 'criteria_met': json.loads(meta.get('criteria_met', '[]')),
                      'grasp_assist': meta.get('grasp_assist', 'true') == 'true'})
@@ -177,8 +180,22 @@ class Recorder:
             return np.concatenate([self.sim.targets[:len(HEAD)], controller.step(measured)])   # the tracker's head
         return lead
 
-    def record(self, job: Job, out: Path) -> dict:
-        """Perform ``job`` and write its bag to ``out/bags/<name>``; returns its manifest row."""
+    def record(self, job: Job, out: Path, redo: int = 0, tried: int = 0) -> dict:
+        """Perform ``job`` and write its bag to ``out/bags/<name>``; returns its manifest row.
+
+        ``redo``: a demonstration that fails its verb's criterion is discarded and performed again, a new teacher
+        seed each time (``REDO_SEED``: other timing, amplitude, tremor and placement), as a human teacher does a
+        botched one again; at most ``redo`` times after the first, and the last try is kept whatever it achieved.
+        ``tried``: tries made before (a bag moved aside to SUPERSEDED), so that a resumed run goes on counting."""
+        for attempt in range(tried, redo + 1):
+            row = self._record_once(replace(job, seed=job.seed + attempt * REDO_SEED), out, attempt + 1,
+                                    keep_failure=attempt >= redo)
+            if row is not None:
+                return row
+        raise ValueError(f'{job.name}: {tried} tries made already, --redo {redo} allows {redo + 1}')
+
+    def _record_once(self, job: Job, out: Path, tries: int, keep_failure: bool) -> dict | None:
+        """One try of ``record``: None if it failed and ``keep_failure`` is False (nothing written)."""
         from icub_sim_bridge.demonstrator import TRACKER_EVERY
         from icub_sim_bridge.effects import criteria
         from icub_sim_bridge.joints import MOTOR_JOINTS
@@ -244,9 +261,13 @@ class Recorder:
             demo = teacher.demonstrate(job.verb, job.noun, job.location, job.seed, on_tick=on_tick,
                                        on_start=on_start, lead=self._lead(job) if job.lead else None,
                                        hand_over=job.hand_over)
+            if not demo.achieved and not keep_failure:
+                writer.abort()
+                return None
             met = [verb for verb, held in criteria(demo.trace).items() if held]
             meta = {'verb': job.verb, 'noun': job.noun, 'location': job.location, 'index': job.index,
                     'repeat': job.repeat, 'seed': job.seed, 'achieved': 'true' if demo.achieved else 'false',
+                    'tries': tries,
                     'lead': job.lead, 'hand_over': job.hand_over,
                     'effect': demo.effect,
                     'side': demo.side, 'dictionary': self.dictionary.name, 'steps': len(demo.joints),
@@ -284,5 +305,31 @@ def _init_worker(dictionary_name: str, dictionary_file: str | None, grasp_assist
 
 
 def _record_in_worker(args) -> dict:
-    job, out = args
-    return _WORKER.record(job, Path(out))
+    job, out, redo, tried = args
+    return _WORKER.record(job, Path(out), redo, tried)
+
+
+def supersede(out: Path, name: str) -> Path:
+    """Move the bag ``out/bags/NAME`` aside to ``out/bags/SUPERSEDED/NAME`` (kept, not deleted; no longer a bag
+    of the dataset), for `record --redo` to demonstrate it again."""
+    aside = out / 'bags' / SUPERSEDED / name
+    aside.parent.mkdir(parents=True, exist_ok=True)
+    if aside.exists():
+        import shutil
+        shutil.rmtree(aside)   # an earlier try, superseded before
+    (out / 'bags' / name).rename(aside)
+    return aside
+
+
+def superseded(out: Path, names) -> dict[str, int]:
+    """Of ``names`` (bags not in ``out/bags``), those moved aside by ``supersede`` -> the tries they had: a run
+    interrupted between moving a bag aside and trying again goes on counting."""
+    tries = {}
+    for name in names:
+        aside = out / 'bags' / SUPERSEDED / name
+        if aside.is_dir():
+            try:
+                tries[name] = int(bag_metadata(aside).get('tries', 1))
+            except Exception:  # noqa: BLE001 - unreadable: its tries are not known; start counting again
+                continue
+    return tries
