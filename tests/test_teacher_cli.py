@@ -10,15 +10,13 @@ def test_teacher_performs_each_combination_in_fresh_scenes_and_tallies_them(tmp_
                    '--workers', '1', '--json', str(out), env=ros_env, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     found = json.loads(out.read_text())
-    outcomes = found['outcomes']
     # Two scenes of each verb, seeded apart from record's (a scene's index) and evaluate's (0).
-    assert sorted((o['verb'], o['seed']) for o in outcomes) == [('lift', 100_000), ('lift', 100_001),
-                                                                ('touch', 100_000), ('touch', 100_001)]
-    assert all(o['noun'] == 'ball' and o['location'] == 1 for o in outcomes)
-    for verb in ('touch', 'lift'):
-        cell = found['tally'][verb]['ball']
-        assert cell == {'achieved': sum(o['achieved'] for o in outcomes if o['verb'] == verb), 'total': 2}
-    assert found['tally']['touch']['ball']['achieved'] == 2, outcomes   # the teacher's touch never fails
+    assert (found['scenes'], found['scene_seed'], found['total']) == (2, 100_000, 4)
+    assert found['tally']['touch']['ball'] == {'achieved': 2, 'total': 2}   # the teacher's touch never fails
+    lift = found['tally']['lift']['ball']
+    failed = [(o['verb'], o['noun'], o['location']) for o in found['failed']]
+    assert lift['total'] == 2 and failed == [('lift', 'ball', 1)] * (2 - lift['achieved'])
+    assert found['achieved'] == 2 + lift['achieved'] and all(o['seed'] in (100_000, 100_001) for o in found['failed'])
     assert 'all: ' in r.stdout
 
 

@@ -23,7 +23,8 @@ def add_arguments(parser):
     parser.add_argument('--locations', nargs='+', type=int, metavar='L', help='only these locations (default: 0-5)')
     parser.add_argument('--scenes', type=int, default=5, help='scenes per combination and location (default: 5)')
     parser.add_argument('--workers', type=int, default=2, help='simulator processes (default: %(default)s)')
-    parser.add_argument('--json', type=Path, help='write every demonstration\'s outcome and the tally to FILE')
+    parser.add_argument('--json', type=Path, help='write the tally and each failed demonstration (its verb, noun, '
+                                                  'location, scene seed and effect) to FILE')
 
 
 def jobs(verbs, nouns, locations, scenes: int) -> list[tuple[str, str, int, int]]:
@@ -91,7 +92,8 @@ def run(args) -> int:
         print('least margin: ' + ', '.join(f'{v} {n} {100 * r:.0f}%' for r, v, n in weak[:8]))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({'scenes': args.scenes, 'scene_seed': SCENE_SEED, 'tally': table,
-                                         'outcomes': outcomes}, indent=1) + '\n')
+        failed = [o for o in outcomes if not o['achieved']]   # the rest achieved: the command performs them again
+        args.json.write_text(json.dumps({'scenes': args.scenes, 'scene_seed': SCENE_SEED, 'achieved': achieved,
+                                         'total': len(outcomes), 'tally': table, 'failed': failed}, indent=1) + '\n')
         print(f'wrote {args.json}')
     return 0
