@@ -96,6 +96,16 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     results = json.loads(out.read_text())
     assert list(results['physics']) == ['trained'] and 'held_out' not in results['rms'], results['rms'].keys()
     assert results['physics']['trained']['by_verb'].keys() == {'lift'} and 'held-out' not in r.stdout
+    # In another scene (the object placed otherwise): the same actions, their outcomes beside scene 0's.
+    default = (run / 'eval' / 'physics.json').read_text()
+    r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'trained', '--no-held-out',
+                   '--scene-seed', '5', '--json', str(out), env=ros_env, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    elsewhere = json.loads(out.read_text())
+    assert elsewhere['scene_seed'] == 5 and results['scene_seed'] == 0
+    assert elsewhere['physics']['trained']['total'] == results['physics']['trained']['total'] == 6
+    assert (run / 'eval' / 'physics.json').read_text() == default
+    assert len(json.loads((run / 'eval' / 'scene_5' / 'physics.json').read_text())) == 6
     r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--no-held-out',
                    env=ros_env, timeout=60)
     assert r.returncode == 2 and 'opposite' in r.stdout

@@ -39,6 +39,10 @@ def add_arguments(parser):
     parser.add_argument('--no-held-out', action='store_true',
                         help='leave the held-out combinations alone (no RMS, plot or physics for them): for choosing '
                              'settings on the validation combinations without seeing the test set')
+    parser.add_argument('--scene-seed', type=int, default=0, metavar='S',
+                        help='in physics, the seed of the scene every action is performed in: it places the object '
+                             '(+-5 mm, +-10 deg; seed 0, the default, puts each 1.4 mm further, 2.3 mm to the '
+                             'right and turns it -8.9 deg); results other than seed 0\'s go to RUN/eval/scene_S')
     parser.add_argument('--json', type=Path, metavar='FILE',
                         help='write the results (physics per group, confusion matrices, RMS) to FILE')
 
@@ -63,6 +67,8 @@ def run(args) -> int:
     else:
         info = json.loads((args.run / 'run.json').read_text())
     out = output_dir(args.run)
+    if args.scene_seed:
+        out = out / f'scene_{args.scene_seed}'
     d = dictionary.load(info['dataset'])
     try:
         ds = load(args.data, d, joints=trained_joints(state))   # the demonstrations as the network learned them
@@ -112,10 +118,11 @@ def run(args) -> int:
             print(f'error: {args.run} kept no validation combinations out (train --validation)')
             return 2
         report['feedback'] = args.feedback
+        report['scene_seed'] = args.scene_seed
         outcomes = []
         for name in wanted:
             if len(groups[name]):
-                found = physics_report(checkpoint, groups[name], d, name, out, args.feedback)
+                found = physics_report(checkpoint, groups[name], d, name, out, args.feedback, args.scene_seed)
                 report['physics'][name] = found[0]
                 outcomes += found[1]
         (out / f'physics{"_feedback" if args.feedback else ""}.json').write_text(json.dumps(outcomes, indent=2))
@@ -134,13 +141,14 @@ def output_dir(run: Path) -> Path:
     return Path('out') / 'eval' / run.stem if run.is_file() else run / 'eval'
 
 
-def physics_report(checkpoint, part, d, name: str, out: Path, feedback: bool = False) -> tuple[dict, list[dict]]:
-    """Perform ``part``'s combinations at every location; print and plot the group's summary."""
+def physics_report(checkpoint, part, d, name: str, out: Path, feedback: bool = False,
+                   scene_seed: int = 0) -> tuple[dict, list[dict]]:
+    """Perform ``part``'s combinations at every location in scene ``scene_seed``; print and plot the summary."""
     from ..control.physics import success_rates, summary
     from ..experiments import plots
     pairs = sorted(set(zip(part.verbs, part.nouns)))
     print(f'{name}: performing {len(pairs)} combinations at 6 locations in the simulator ...')
-    outcomes = [o.__dict__ for o in success_rates(checkpoint, pairs, d, feedback=feedback)]
+    outcomes = [o.__dict__ for o in success_rates(checkpoint, pairs, d, feedback=feedback, seed=scene_seed)]
     found = summary(outcomes)
     print(f'{name} physics: {found["achieved"]}/{found["total"]} = {100 * found["achieved"] / found["total"]:.1f}% '
           "achieved their verb's effect")
@@ -157,7 +165,8 @@ def physics_report(checkpoint, part, d, name: str, out: Path, feedback: bool = F
     print_failures(found['failures'], name)
     holding = [(v, n) for v, n in pairs if v in ('grasp', 'lift')]
     if holding:   # what the grasp assist adds: the same actions with friction alone holding the object
-        off = summary(success_rates(checkpoint, holding, d, progress=False, grasp_assist=False, feedback=feedback))
+        off = summary(success_rates(checkpoint, holding, d, progress=False, grasp_assist=False, feedback=feedback,
+                                    seed=scene_seed))
         found['assist_off'] = {verb: off['by_verb'][verb] for verb in sorted(off['by_verb'])}
         print(f'  {name} without grasp assist (friction alone): ' + ', '.join(
             f'{verb} {v["achieved"]}/{v["total"]} (with it {found["by_verb"][verb]["achieved"]})'
