@@ -181,12 +181,18 @@ def test_redo_demonstrates_a_failed_demonstration_again_and_keeps_the_failed_bag
     failed = [bag for bag, row in first.items() if not row['achieved']]
     if not failed:
         pytest.skip('both grasps succeeded with their first seeds on this machine: nothing to redo')
+    # A run with --redo interrupted after it moved a failed bag aside: without tries left, it is put back.
+    from mtrnn_lang.demos.recording import REDO_SEED, supersede
+    supersede(out, failed[0].split('/')[1])
+    r = record(out, *args)
+    assert r.returncode == 0 and '2 already recorded, 0 to go' in r.stdout, r.stdout + r.stderr
     r = record(out, *args, '--redo', '4')
     assert r.returncode == 0 and f'{len(failed)} failed before, done again' in r.stdout, r.stdout + r.stderr
     rows = {row['bag']: row for row in map(json.loads, (out / 'manifest.jsonl').read_text().splitlines())}
     assert rows.keys() == first.keys()
     for bag in failed:
-        assert rows[bag]['tries'] >= 2 and rows[bag]['seed'] != first[bag]['seed']
+        tries = rows[bag]['tries']
+        assert tries >= 2 and rows[bag]['seed'] == first[bag]['seed'] + (tries - 1) * REDO_SEED
         assert rows[bag]['achieved'] or rows[bag]['tries'] == 5
         assert (out / 'bags' / '.superseded' / bag.split('/')[1]).is_dir()   # the failed try, kept
     assert 'took more than one try' in r.stdout

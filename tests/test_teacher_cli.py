@@ -22,4 +22,4 @@ def test_teacher_performs_each_combination_in_fresh_scenes_and_tallies_them(tmp_
 
 def test_teacher_names_an_unknown_noun(ros_env):
     r = mtrnn_lang('teacher', '--nouns', 'giraffe', env=ros_env, timeout=60)
-    assert r.returncode == 2 and "'giraffe'" in r.stdout and 'nouns are' in r.stdout
+    assert r.returncode == 2 and "'giraffe'" in r.stderr and 'nouns are' in r.stderr

@@ -77,7 +77,7 @@ def run(args) -> int:
         dagger_jobs,
         finished,
         jobs,
-        supersede,
+        restore,
         superseded,
         write_manifest,
     )
@@ -107,7 +107,21 @@ def run(args) -> int:
     except ValueError as exc:
         print(f'error: --{exc}', file=sys.stderr)
         return 2
+    if args.redo < 0:
+        print(f'error: --redo is how many times a failed demonstration is done again, not {args.redo}', file=sys.stderr)
+        return 2
+    if args.redo and args.dagger is not None:
+        print('error: --redo with --dagger would keep only the corrections that succeed, in other scenes than the '
+              "network's; leave out --redo", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
+    # A bag a run with --redo moved aside and was interrupted before it tried again: redone if tries are left,
+    # else put back where it was.
+    wanted = {j.name for j in todo_all}
+    aside = superseded(args.out, wanted - set(finished(args.out)))
+    for name in [name for name, tried in aside.items() if tried > args.redo]:
+        restore(args.out, name)
+        del aside[name]
     done = finished(args.out)
     assist = 'false' if args.no_grasp_assist else 'true'
     other = [name for name, meta in done.items() if meta.get('grasp_assist', 'true') != assist]
@@ -116,18 +130,14 @@ def run(args) -> int:
               f'{"on" if assist == "false" else "off"} (e.g. {other[0]}); record into another folder, or '
               f'{"drop" if assist == "false" else "add"} --no-grasp-assist to resume it', file=sys.stderr)
         return 2
-    if args.redo < 0:
-        print(f'error: --redo is how many times a failed demonstration is done again, not {args.redo}', file=sys.stderr)
-        return 2
-    # A failed bag with tries left is demonstrated again (it goes on from the tries it had); it is moved aside first.
+    # A failed bag with tries left is demonstrated again (it goes on from the tries it had); the worker moves it
+    # aside just before its next try.
     tries = {name: int(meta.get('tries', 1)) for name, meta in done.items() if meta.get('achieved') == 'false'}
     again = {j.name: tries[j.name] for j in todo_all if tries.get(j.name, args.redo + 1) <= args.redo}
-    for name in again:
-        supersede(args.out, name)
-    again.update(superseded(args.out, [j.name for j in todo_all if j.name not in done and j.name not in again]))
+    again.update(aside)
     todo = [j for j in todo_all if j.name not in done or j.name in again]
     print(f'{len(todo_all)} demonstrations: {len(todo_all) - len(todo)} already recorded, {len(todo)} to go'
-          + (f' ({len(again)} failed before, done again; their bags moved to bags/.superseded)' if again else '')
+          + (f' ({len(again)} failed before, done again; their bags go to bags/.superseded)' if again else '')
           + f', {args.workers} worker(s) -> {args.out}')
     start = time.monotonic()
     failed = 0

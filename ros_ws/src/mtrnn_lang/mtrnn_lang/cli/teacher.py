@@ -6,12 +6,12 @@ object jittered +-5 mm and +-10 deg, the teacher's timing and amplitude drawn
 anew, as `record` does with its own seeds), and the verb's strict criterion
 scores it. A combination that the teacher achieves in only some scenes has a
 grip or a pull (demonstrator.GRIPS, PULLS) that a small error of a network's
-size undoes: the place to give the teacher more margin. `record` is what a
-change there needs next.
+size undoes: the place to give the teacher more margin (then record again).
 """
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 SCENE_SEED = 100_000   # scene k is seed SCENE_SEED + k: `record` seeds a scene with its index, `evaluate` with 0
@@ -21,10 +21,12 @@ def add_arguments(parser):
     parser.add_argument('--verbs', nargs='+', metavar='VERB', help='only these verbs (default: all nine)')
     parser.add_argument('--nouns', nargs='+', metavar='NOUN', help='only these nouns (default: all nine)')
     parser.add_argument('--locations', nargs='+', type=int, metavar='L', help='only these locations (default: 0-5)')
-    parser.add_argument('--scenes', type=int, default=5, help='scenes per combination and location (default: 5)')
+    parser.add_argument('--scenes', type=int, default=5, metavar='K',
+                        help='scenes per combination and location (default: 5)')
     parser.add_argument('--workers', type=int, default=2, help='simulator processes (default: %(default)s)')
-    parser.add_argument('--json', type=Path, help='write the tally and each failed demonstration (its verb, noun, '
-                                                  'location, scene seed and effect) to FILE')
+    parser.add_argument('--json', type=Path, metavar='FILE',
+                        help='write the tally and each failed demonstration (its verb, noun, location, scene seed '
+                             'and effect) to FILE')
 
 
 def jobs(verbs, nouns, locations, scenes: int) -> list[tuple[str, str, int, int]]:
@@ -33,9 +35,12 @@ def jobs(verbs, nouns, locations, scenes: int) -> list[tuple[str, str, int, int]
 
 def _init_worker() -> None:
     global _TEACHER
+    import atexit
+
     from icub_sim_bridge.demonstrator import Demonstrator
     from icub_sim_bridge.simulator import ICubSim
     sim = ICubSim()
+    atexit.register(sim.close)
     _TEACHER = Demonstrator(sim)
 
 
@@ -69,10 +74,10 @@ def run(args) -> int:
     unknown = [v for v in verbs if v not in VERBS] + [n for n in nouns if n not in objects.NAMES]
     if unknown:
         print(f'error: unknown {", ".join(map(repr, unknown))}; verbs are {", ".join(VERBS)}; '
-              f'nouns are {", ".join(objects.NAMES)}')
+              f'nouns are {", ".join(objects.NAMES)}', file=sys.stderr)
         return 2
     if any(not 0 <= loc < len(objects.LOCATIONS) for loc in locations) or args.scenes < 1:
-        print(f'error: locations are 0-{len(objects.LOCATIONS) - 1} and --scenes at least 1')
+        print(f'error: locations are 0-{len(objects.LOCATIONS) - 1} and --scenes at least 1', file=sys.stderr)
         return 2
     todo = jobs(verbs, nouns, locations, args.scenes)
     print(f'the teacher performs {len(todo)} demonstrations ({args.scenes} scenes per combination and location) ...')

@@ -187,6 +187,8 @@ class Recorder:
         seed each time (``REDO_SEED``: other timing, amplitude, tremor and placement), as a human teacher does a
         botched one again; at most ``redo`` times after the first, and the last try is kept whatever it achieved.
         ``tried``: tries made before (a bag moved aside to SUPERSEDED), so that a resumed run goes on counting."""
+        if tried and (out / 'bags' / job.name).is_dir():
+            supersede(out, job.name)   # the failed try, kept aside, no longer a bag of the dataset
         for attempt in range(tried, redo + 1):
             row = self._record_once(replace(job, seed=job.seed + attempt * REDO_SEED), out, attempt + 1,
                                     keep_failure=attempt >= redo)
@@ -310,15 +312,20 @@ def _record_in_worker(args) -> dict:
 
 
 def supersede(out: Path, name: str) -> Path:
-    """Move the bag ``out/bags/NAME`` aside to ``out/bags/SUPERSEDED/NAME`` (kept, not deleted; no longer a bag
-    of the dataset), for `record --redo` to demonstrate it again."""
+    """Move the bag ``out/bags/NAME`` aside to ``out/bags/SUPERSEDED/NAME`` (no longer a bag of the dataset),
+    for `record --redo` to demonstrate it again; the latest failed try of each is kept there."""
     aside = out / 'bags' / SUPERSEDED / name
     aside.parent.mkdir(parents=True, exist_ok=True)
     if aside.exists():
         import shutil
-        shutil.rmtree(aside)   # an earlier try, superseded before
+        shutil.rmtree(aside)   # an earlier failed try of the same demonstration: the newer failure replaces it
     (out / 'bags' / name).rename(aside)
     return aside
+
+
+def restore(out: Path, name: str) -> None:
+    """Put a bag that ``supersede`` moved aside back into ``out/bags`` (no tries left to redo it)."""
+    (out / 'bags' / SUPERSEDED / name).rename(out / 'bags' / name)
 
 
 def superseded(out: Path, names) -> dict[str, int]:
