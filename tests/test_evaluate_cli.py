@@ -107,6 +107,9 @@ def test_evaluate_writes_physics_per_group_the_confusion_matrix_and_the_rms_tabl
     assert (run / 'eval' / 'physics.json').read_text() == default
     moved = json.loads((run / 'eval' / 'scene_5' / 'physics.json').read_text())
     assert len(moved) == 6 and [o['closest'] for o in moved] != [o['closest'] for o in json.loads(default)]
+    r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'trained', '--scene-seed', '-1',
+                   env=ros_env, timeout=60)
+    assert r.returncode == 2 and '--scene-seed' in r.stdout, r.stdout + r.stderr
     r = mtrnn_lang('evaluate', '--run', str(run), '--data', str(data), '--physics', 'all', '--no-held-out',
                    env=ros_env, timeout=60)
     assert r.returncode == 2 and 'opposite' in r.stdout

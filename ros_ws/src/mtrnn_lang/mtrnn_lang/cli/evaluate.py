@@ -66,6 +66,9 @@ def run(args) -> int:
                 'validation_pairs': (meta.get('split') or {}).get('validation', [])}
     else:
         info = json.loads((args.run / 'run.json').read_text())
+    if args.scene_seed < 0:
+        print(f'error: --scene-seed is a scene\'s seed, 0 or more, not {args.scene_seed}')
+        return 2
     out = output_dir(args.run)
     if args.scene_seed:
         out = out / f'scene_{args.scene_seed}'
