@@ -115,14 +115,17 @@ def run(args) -> int:
               "network's; leave out --redo", file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    # A bag a run with --redo moved aside and was interrupted before it tried again: redone if tries are left,
-    # else put back where it was.
-    wanted = {j.name for j in todo_all}
-    aside = superseded(args.out, wanted - set(finished(args.out)))
-    for name in [name for name, tried in aside.items() if tried > args.redo]:
-        restore(args.out, name)
-        del aside[name]
     done = finished(args.out)
+    # A failed bag, in bags/ or moved aside by a run with --redo that was interrupted before it tried again, is
+    # demonstrated again while it has tries left (the worker moves it aside just before its next try, and it goes
+    # on counting); one left aside without tries left is put back where it was.
+    aside = superseded(args.out, {j.name for j in todo_all} - set(done))
+    tries = {name: int(meta.get('tries', 1)) for name, meta in {**done, **aside}.items()
+             if meta.get('achieved') == 'false'}
+    for name in aside:
+        if tries.get(name, args.redo + 1) > args.redo:   # no tries left (or achieved after all)
+            restore(args.out, name)
+            done[name] = aside[name]
     assist = 'false' if args.no_grasp_assist else 'true'
     other = [name for name, meta in done.items() if meta.get('grasp_assist', 'true') != assist]
     if other:
@@ -130,11 +133,7 @@ def run(args) -> int:
               f'{"on" if assist == "false" else "off"} (e.g. {other[0]}); record into another folder, or '
               f'{"drop" if assist == "false" else "add"} --no-grasp-assist to resume it', file=sys.stderr)
         return 2
-    # A failed bag with tries left is demonstrated again (it goes on from the tries it had); the worker moves it
-    # aside just before its next try.
-    tries = {name: int(meta.get('tries', 1)) for name, meta in done.items() if meta.get('achieved') == 'false'}
     again = {j.name: tries[j.name] for j in todo_all if tries.get(j.name, args.redo + 1) <= args.redo}
-    again.update(aside)
     todo = [j for j in todo_all if j.name not in done or j.name in again]
     print(f'{len(todo_all)} demonstrations: {len(todo_all) - len(todo)} already recorded, {len(todo)} to go'
           + (f' ({len(again)} failed before, done again; their bags go to bags/.superseded)' if again else '')

@@ -328,15 +328,15 @@ def restore(out: Path, name: str) -> None:
     (out / 'bags' / SUPERSEDED / name).rename(out / 'bags' / name)
 
 
-def superseded(out: Path, names) -> dict[str, int]:
-    """Of ``names`` (bags not in ``out/bags``), those moved aside by ``supersede`` -> the tries they had: a run
-    interrupted between moving a bag aside and trying again goes on counting."""
-    tries = {}
+def superseded(out: Path, names) -> dict[str, dict]:
+    """Of ``names`` (bags not in ``out/bags``), those moved aside by ``supersede`` -> their metadata (as
+    ``finished``): a run interrupted between moving a bag aside and trying again goes on counting its tries."""
+    found = {}
     for name in names:
         aside = out / 'bags' / SUPERSEDED / name
         if aside.is_dir():
             try:
-                tries[name] = int(bag_metadata(aside).get('tries', 1))
+                found[name] = bag_metadata(aside)
             except Exception:  # noqa: BLE001 - unreadable: its tries are not known; start counting again
                 continue
-    return tries
+    return found
