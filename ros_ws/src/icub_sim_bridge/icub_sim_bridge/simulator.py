@@ -95,6 +95,13 @@ def _quiet_stdout():
         os.close(devnull)
 
 
+def placement(seed: int) -> tuple[float, float, float]:
+    """Scene ``seed``'s jitter of the object from its location: dx, dy (m, +-5 mm) and heading (rad, +-10 deg)."""
+    rng = np.random.default_rng(seed)
+    dx, dy = rng.uniform(-0.005, 0.005, 2)
+    return float(dx), float(dy), float(rng.uniform(-0.17, 0.17))
+
+
 class ICubSim:
     """The iCub, a table and the dictionary's objects in one pybullet world."""
 
@@ -210,12 +217,10 @@ class ICubSim:
             for body in self.objects.values():
                 c.removeBody(body)
             self.objects = {}
-            rng = np.random.default_rng(seed)
             if noun is not None:
                 x, y = obj.LOCATIONS[location]
-                jitter = rng.uniform(-0.005, 0.005, 2)
-                self.objects[noun] = self._make_object(obj.OBJECTS[noun], (x + jitter[0], y + jitter[1]),
-                                                       rng.uniform(-0.17, 0.17))
+                dx, dy, yaw = placement(seed)
+                self.objects[noun] = self._make_object(obj.OBJECTS[noun], (x + dx, y + dy), yaw)
             if self.config.distractors:
                 spots = [(0.40, y) for y in np.linspace(-0.32, 0.32, 8)]
                 for (x, y), name in zip(spots, [n for n in obj.NAMES if n != noun]):

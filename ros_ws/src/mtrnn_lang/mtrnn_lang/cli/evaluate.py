@@ -41,8 +41,8 @@ def add_arguments(parser):
                              'settings on the validation combinations without seeing the test set')
     parser.add_argument('--scene-seed', type=int, default=0, metavar='S',
                         help='in physics, the seed of the scene every action is performed in: it places the object '
-                             '(+-5 mm, +-10 deg; seed 0, the default, puts each 1.4 mm further, 2.3 mm to the '
-                             'right and turns it -8.9 deg); results other than seed 0\'s go to RUN/eval/scene_S')
+                             '(+-5 mm, +-10 deg; printed) (default: 0); results other than seed 0\'s go to '
+                             'RUN/eval/scene_S')
     parser.add_argument('--json', type=Path, metavar='FILE',
                         help='write the results (physics per group, confusion matrices, RMS) to FILE')
 
@@ -122,6 +122,10 @@ def run(args) -> int:
             return 2
         report['feedback'] = args.feedback
         report['scene_seed'] = args.scene_seed
+        from icub_sim_bridge.simulator import placement
+        dx, dy, yaw = placement(args.scene_seed)
+        print(f'scene {args.scene_seed}: each object {1000 * dx:+.1f} mm further, {1000 * dy:+.1f} mm to the left, '
+              f'turned {np.degrees(yaw):+.1f} deg')
         outcomes = []
         for name in wanted:
             if len(groups[name]):
